@@ -15,9 +15,9 @@ from typing import Any
 # cap the thread pools before anything imports numpy or numba.
 _EXPORTS = {
     "CampaignResult": "engine",
-    "CaseTask": "engine",
+    "CaseTask": "case_run",
     "run_campaign": "engine",
-    "run_pfdem_case": "engine",
+    "run_pfdem_case": "case_run",
     "DaskExecutor": "executors",
     "Executor": "executors",
     "ProcessPoolExecutor": "executors",

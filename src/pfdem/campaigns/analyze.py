@@ -165,7 +165,7 @@ def _theory(
 
 def write_fits(out_dir: str | Path) -> dict[str, Any]:
     """Analyse a campaign folder and write its ``fits.json``; returns what was written."""
-    from pfdem.campaigns.engine import load_records
+    from pfdem.campaigns.records import load_records
 
     campaign, records = load_records(out_dir)
     result = analyze(campaign, records)

@@ -1,144 +1,55 @@
 """Run a campaign's cases on an executor, losing nothing.
 
-Folder layout of a campaign ``OUT``::
-
-    OUT/campaign.json          the spec and the case plan (what ``pfdem plot`` reads)
-    OUT/campaign.csv           one row per case: parameters, status, summary values, wall time
-    OUT/status/<case>.json     each case's record, rewritten atomically at every change
-    OUT/cases/<case>/          each case's own run folder (written by the case function)
-    OUT/fits.json              fits and simulated-vs-theory (:mod:`pfdem.campaigns.analyze`)
-    OUT/figures/               campaign figures (:mod:`pfdem.campaigns.figures`)
+The campaign folder and its records are described in :mod:`pfdem.campaigns.records`.
 
 Resume semantics: a case whose status file says ``completed`` with the SHA-256 of the same
 resolved config (canonical JSON, sorted keys) is skipped. Every other case -- never run,
 ``failed``, or left ``running`` by an interrupted campaign -- has its run folder removed and
 runs again. A case whose function raises is recorded ``failed`` with the error and its
-traceback; the others go on.
-
-A worker process that dies (killed, out of memory) takes with it the cases in flight on it
-(with the process pool: every case in flight). If that was one case, it is recorded
-``failed`` ("worker process died"). If several were in flight, none can be blamed yet: they
-are re-run one at a time, and a case that kills its worker when alone is recorded ``failed``;
-the others complete normally. So a crashing case costs at most one extra run of each case
-that shared the pool with it, and no case is re-run endlessly. Re-running the campaign
-retries failed cases.
+traceback; the others go on. A worker that dies is handled by
+:mod:`pfdem.campaigns.schedule`. Re-running the campaign retries failed cases.
 
 Only the parent process writes ``status/`` and ``campaign.csv``; workers write only their
-case's run folder, so a killed worker cannot corrupt the campaign's records.
+case's run folder, so a killed worker cannot corrupt the campaign's records. Imports flow one
+way: spec -> records -> analyze -> figures -> engine.
 """
 
 from __future__ import annotations
 
-import collections
-import concurrent.futures as cf
-import csv
-import json
 import logging
-import os
 import shutil
-import socket
-import time
-import traceback
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
-from functools import partial
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
-from pfdem.campaigns.executors import Executor, ProcessPoolExecutor, WorkerLostError
+from pfdem.campaigns.case_run import CaseFn, CaseTask, run_pfdem_case
+from pfdem.campaigns.executors import Executor, ProcessPoolExecutor
+from pfdem.campaigns.records import (
+    CASES_DIR,
+    STATUS_DIR,
+    now_iso,
+    read_status,
+    recorded_keys,
+    recorded_parameters,
+    status_path,
+    write_campaign_csv,
+    write_campaign_json,
+)
+from pfdem.campaigns.schedule import PendingCase, schedule_cases
 from pfdem.campaigns.spec import (
     CampaignSpec,
-    Case,
     Resolver,
     base_config,
     build_cases,
     config_hash,
-    get_key,
     resolve_config,
 )
-from pfdem.io.atomic import write_json, write_with
+from pfdem.io.atomic import write_json
 
 log = logging.getLogger(__name__)
 
-CaseFn = Callable[["CaseTask"], Mapping[str, Any]]
-
-STATUS_DIR = "status"
-CASES_DIR = "cases"
-
-
-@dataclass(frozen=True)
-class CaseTask:
-    """What a worker receives for one case.
-
-    Attributes
-    ----------
-    name : the case's name
-    config : resolved config mapping (every default filled in)
-    run_dir : folder the case writes its run into (absolute path)
-    config_hash : SHA-256 of ``config``'s canonical JSON
-    """
-
-    name: str
-    config: dict[str, Any]
-    run_dir: str
-    config_hash: str
-
-
-@dataclass(frozen=True)
-class CaseOutcome:
-    """What a worker returns for one case (also when the case raised)."""
-
-    status: str
-    summary: dict[str, Any]
-    wall_time_s: float
-    host: str
-    pid: int
-    error: str | None = None
-    traceback: str | None = None
-
-
-def execute_case(case_fn: CaseFn, task: CaseTask) -> CaseOutcome:
-    """Run ``case_fn(task)`` in the worker and capture its result or its error."""
-    start = time.perf_counter()
-    try:
-        summary = dict(case_fn(task))
-    except Exception as exc:
-        return CaseOutcome(
-            status="failed",
-            summary={},
-            wall_time_s=time.perf_counter() - start,
-            host=socket.gethostname(),
-            pid=os.getpid(),
-            error=f"{type(exc).__name__}: {exc}",
-            traceback=traceback.format_exc(),
-        )
-    return CaseOutcome(
-        status="completed",
-        summary=summary,
-        wall_time_s=time.perf_counter() - start,
-        host=socket.gethostname(),
-        pid=os.getpid(),
-    )
-
-
-def run_pfdem_case(task: CaseTask) -> dict[str, Any]:
-    """The default case function: ``pfdem.run`` of the case's config into its run folder."""
-    from pfdem.api import run
-
-    result = run(
-        task.config,
-        out=task.run_dir,
-        progress=False,
-        command=f"pfdem sweep (case {task.name})",
-    )
-    summary = dict(result.summary)
-    if summary.get("status") != "completed":
-        raise RuntimeError(
-            f"run finished with status {summary.get('status')!r}, not 'completed' "
-            f"(see {task.run_dir}/summary.json)"
-        )
-    return summary
+__all__ = ["CampaignResult", "CaseTask", "run_campaign", "run_pfdem_case"]
 
 
 @dataclass
@@ -169,50 +80,6 @@ class CampaignResult:
             if r["name"] == name:
                 return r
         raise KeyError(name)
-
-
-def _now() -> str:
-    return datetime.now(UTC).isoformat(timespec="seconds")
-
-
-def status_path(out_dir: Path, case: Case) -> Path:
-    return out_dir / STATUS_DIR / f"{case.folder_name}.json"
-
-
-def read_status(path: Path) -> dict[str, Any] | None:
-    """A case's status record, or None if absent or unreadable (then the case re-runs)."""
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
-
-
-def recorded_keys(spec: CampaignSpec) -> list[str]:
-    """Config keys whose resolved values each record keeps: the axes, then theory factors."""
-    keys = list(spec.axes)
-    if spec.theory is not None:
-        keys += [k for k in spec.theory.factors if not k.startswith("summary.") and k not in keys]
-    return keys
-
-
-def _parameters(resolved: Mapping[str, Any], keys: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key in keys:
-        try:
-            out[key] = get_key(resolved, key)
-        except (KeyError, TypeError):
-            out[key] = None
-    return out
-
-
-@dataclass
-class _Item:
-    case: Case
-    task: CaseTask
-    record: dict[str, Any]
-    isolated: bool = False
-    submitted: float = 0.0
 
 
 class _Progress:
@@ -272,10 +139,10 @@ def run_campaign(
     resolve(base_config(spec))  # an invalid base is the user's to fix before anything runs
     cases = build_cases(spec, resolve)
     keys = recorded_keys(spec)
-    _write_campaign_json(out_dir, spec, cases)
+    write_campaign_json(out_dir, spec, cases)
 
     records: dict[str, dict[str, Any]] = {}
-    todo: list[_Item] = []
+    todo: list[PendingCase] = []
     skipped: list[str] = []
     for case in cases:
         record: dict[str, Any] = {
@@ -297,13 +164,13 @@ def run_campaign(
                 traceback=None,
                 wall_time_s=0.0,
                 attempts=0,
-                finished=_now(),
+                finished=now_iso(),
             )
             records[case.name] = record
             write_json(status_path(out_dir, case), record)
             continue
         digest = config_hash(resolved)
-        record.update(config_hash=digest, parameters=_parameters(resolved, keys))
+        record.update(config_hash=digest, parameters=recorded_parameters(resolved, keys))
         previous = read_status(status_path(out_dir, case))
         if (
             previous is not None
@@ -323,7 +190,7 @@ def run_campaign(
             run_dir=str(out_dir / CASES_DIR / case.folder_name),
             config_hash=digest,
         )
-        todo.append(_Item(case=case, task=task, record=record))
+        todo.append(PendingCase(case=case, task=task, record=record))
 
     own_executor = executor is None and bool(todo)
     if own_executor:
@@ -333,8 +200,8 @@ def run_campaign(
     def save_csv() -> None:
         write_campaign_csv(out_dir / "campaign.csv", [records[c.name] for c in cases], keys)
 
-    def finish(item: _Item, **changes: Any) -> None:
-        item.record.update(changes, finished=_now())
+    def finish(item: PendingCase, **changes: Any) -> None:
+        item.record.update(changes, finished=now_iso())
         write_json(status_path(out_dir, item.case), item.record)
         save_csv()
         bar.advance(item.record)
@@ -346,7 +213,9 @@ def run_campaign(
             log.info(
                 "campaign %s: %d case(s) to run on %s", spec.name, len(todo), executor.description
             )
-            _schedule(todo, executor, case_fn, finish, lambda it: _started(out_dir, it, executor))
+            schedule_cases(
+                todo, executor, case_fn, finish, lambda it: _started(out_dir, it, executor)
+            )
     finally:
         bar.close()
         save_csv()
@@ -364,165 +233,16 @@ def run_campaign(
     return result
 
 
-def _started(out_dir: Path, item: _Item, executor: Executor) -> None:
+def _started(out_dir: Path, item: PendingCase, executor: Executor) -> None:
     run_dir = Path(item.task.run_dir)
     if run_dir.exists():  # a stale, partial run from an earlier attempt
         shutil.rmtree(run_dir)
     item.record.update(
         status="running",
         attempts=int(item.record.get("attempts", 0)) + 1,
-        started=_now(),
+        started=now_iso(),
         executor=executor.description,
         error=None,
         traceback=None,
     )
     write_json(status_path(out_dir, item.case), item.record)
-
-
-def _schedule(
-    todo: list[_Item],
-    executor: Executor,
-    case_fn: CaseFn,
-    finish: Callable[..., None],
-    started: Callable[[_Item], None],
-) -> None:
-    """Submit cases, collect outcomes, and isolate the case behind a worker death."""
-    queue = collections.deque(todo)
-    suspects: collections.deque[_Item] = collections.deque()
-    inflight: dict[cf.Future[Any], _Item] = {}
-    lost: list[_Item] = []
-    limit = executor.max_in_flight or len(todo)
-    lost_together = executor.lost_together
-    fn = partial(execute_case, case_fn)
-
-    def submit(item: _Item, isolated: bool = False) -> None:
-        started(item)
-        item.isolated = isolated
-        item.submitted = time.perf_counter()
-        inflight[executor.submit(fn, item.task, key=item.case.folder_name)] = item
-
-    while queue or suspects or inflight or lost:
-        if not lost:  # after a worker death, drain what is in flight before blaming anyone
-            if suspects:
-                if not inflight:
-                    submit(suspects.popleft(), isolated=True)
-            else:
-                while queue and len(inflight) < limit:
-                    submit(queue.popleft())
-        if inflight:
-            done, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
-        else:
-            done = set()
-        for future in done:
-            item = inflight.pop(future)
-            try:
-                outcome: CaseOutcome = future.result()
-            except WorkerLostError as exc:
-                if lost_together:
-                    lost.append(item)
-                else:
-                    _finish_lost(item, exc, finish)
-                continue
-            except Exception as exc:  # the executor could not run it (e.g. not picklable)
-                finish(
-                    item,
-                    status="failed",
-                    error=f"{type(exc).__name__}: {exc}",
-                    traceback="".join(traceback.format_exception(exc)),
-                    wall_time_s=time.perf_counter() - item.submitted,
-                )
-                continue
-            finish(
-                item,
-                status=outcome.status,
-                summary=outcome.summary,
-                error=outcome.error,
-                traceback=outcome.traceback,
-                wall_time_s=outcome.wall_time_s,
-                host=outcome.host,
-                pid=outcome.pid,
-            )
-        if lost and not inflight:
-            if len(lost) == 1:
-                _finish_lost(lost[0], None, finish)
-            else:
-                log.warning(
-                    "a worker died with %d cases in flight (%s); re-running them one at a time",
-                    len(lost),
-                    ", ".join(it.case.name for it in lost),
-                )
-                suspects.extend(lost)
-            lost = []
-
-
-def _finish_lost(item: _Item, exc: WorkerLostError | None, finish: Callable[..., None]) -> None:
-    message = str(exc) if exc is not None else "the worker process died while running this case"
-    alone = " (it was the only case in flight)" if exc is None else ""
-    finish(
-        item,
-        status="failed",
-        error=f"WorkerLostError: {message}{alone}",
-        traceback=None,
-        wall_time_s=time.perf_counter() - item.submitted,
-    )
-
-
-def _write_campaign_json(out_dir: Path, spec: CampaignSpec, cases: list[Case]) -> None:
-    from pfdem import __version__
-
-    data = spec.to_dict()
-    data["pfdem_version"] = __version__
-    data["written"] = _now()
-    data["cases"] = [
-        {"name": c.name, "folder": c.folder_name, "values": c.values, "axes": list(c.axes)}
-        for c in cases
-    ]
-    write_json(out_dir / "campaign.json", data)
-
-
-def _scalar(value: Any) -> bool:
-    return isinstance(value, bool | int | float | str)
-
-
-def _csv_rows(records: list[dict[str, Any]], keys: list[str]) -> Iterator[dict[str, Any]]:
-    for r in records:
-        row: dict[str, Any] = {"case": r["name"], "status": r["status"]}
-        for k in keys:
-            row[k] = r.get("parameters", {}).get(k)
-        row["wall_time_s"] = r.get("wall_time_s")
-        row["attempts"] = r.get("attempts")
-        for k, v in r.get("summary", {}).items():
-            if k != "status" and _scalar(v):
-                row[k] = v
-        row["error"] = (r.get("error") or "").splitlines()[0] if r.get("error") else ""
-        row["config_hash"] = (r.get("config_hash") or "")[:16]
-        row["run_dir"] = r.get("run_dir")
-        yield row
-
-
-def write_campaign_csv(path: Path, records: list[dict[str, Any]], keys: list[str]) -> None:
-    """``campaign.csv``: case, status, parameters, wall time, summary values, error."""
-    rows = list(_csv_rows(records, keys))
-    head = ["case", "status", *keys, "wall_time_s", "attempts"]
-    tail = ["error", "config_hash", "run_dir"]
-    summary_cols = sorted({k for row in rows for k in row} - set(head) - set(tail))
-    columns = [*head, *summary_cols, *tail]
-
-    def writer(fh: IO[str]) -> None:
-        w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: ("" if row.get(k) is None else row[k]) for k in columns})
-
-    write_with(path, writer)
-
-
-def load_records(out_dir: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``campaign.json`` and the case records of a campaign folder, in plan order."""
-    out_dir = Path(out_dir)
-    campaign = json.loads((out_dir / "campaign.json").read_text(encoding="utf-8"))
-    records = []
-    for case in campaign["cases"]:
-        rec = read_status(out_dir / STATUS_DIR / f"{case['folder']}.json")
-        records.append(rec if rec is not None else {**case, "status": "pending", "summary": {}})
-    return campaign, records

@@ -22,7 +22,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pfdem.campaigns.engine import CaseTask
+from pfdem.campaigns.case_run import CaseTask
 
 
 def identity_resolve(mapping: Mapping[str, Any]) -> dict[str, Any]:

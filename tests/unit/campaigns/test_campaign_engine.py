@@ -10,8 +10,9 @@ from typing import Any
 
 import pytest
 
-from pfdem.campaigns.engine import read_status, run_campaign
+from pfdem.campaigns.engine import run_campaign
 from pfdem.campaigns.executors import ProcessPoolExecutor
+from pfdem.campaigns.records import read_status
 from pfdem.campaigns.spec import CampaignSpec, campaign_from_mapping
 from pfdem.campaigns.testing import identity_resolve, synthetic_case
 
