@@ -8,6 +8,7 @@ result, or the exception it raised, into a :class:`CaseOutcome`, so that only a 
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import time
 import traceback
@@ -50,9 +51,15 @@ class CaseOutcome:
 
 
 def execute_case(case_fn: CaseFn, task: CaseTask) -> CaseOutcome:
-    """Run ``case_fn(task)`` in the worker and capture its result or its error."""
+    """Run ``case_fn(task)`` in the worker and capture its result or its error.
+
+    The case always starts in an empty run folder: one left by an attempt whose worker was
+    lost (a Dask cluster re-runs such a case on another worker) is removed first.
+    """
     start = time.perf_counter()
     try:
+        if os.path.lexists(task.run_dir):
+            shutil.rmtree(task.run_dir)
         summary = dict(case_fn(task))
     except Exception as exc:
         return CaseOutcome(

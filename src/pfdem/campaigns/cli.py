@@ -11,8 +11,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +58,11 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=None, help="campaign folder (default runs/NAME)")
     add_overrides_argument(p, "override applied to every case (repeatable)")
-    p.add_argument("--dry-run", action="store_true", help="list the cases and exit")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="list the cases, validating each config, and exit (2 if any is invalid)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="do not draw campaign figures")
     p.set_defaults(func=sweep_main)
@@ -74,10 +81,11 @@ def add_plot_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def sweep_main(args: argparse.Namespace) -> int:
-    """Run ``pfdem sweep``; exit status 0 when every case completed, 1 otherwise."""
-    from pfdem.campaigns.engine import run_campaign
+    """Run ``pfdem sweep``: 0 when every case completed, 1 otherwise, 2 for bad input, 130
+    when interrupted (Ctrl-C or SIGTERM; the finished cases are kept)."""
+    from pfdem.campaigns.engine import CampaignInterrupted, run_campaign
     from pfdem.campaigns.executors import make_executor
-    from pfdem.campaigns.spec import CampaignError, build_cases, load_campaign
+    from pfdem.campaigns.spec import CampaignError, load_campaign
 
     if args.workers is not None and args.workers < 1:
         print("pfdem sweep: --workers must be >= 1", file=sys.stderr)
@@ -87,16 +95,17 @@ def sweep_main(args: argparse.Namespace) -> int:
         if args.overrides:
             spec = spec.with_overrides(args.overrides)
         if args.dry_run:
-            for case in build_cases(spec):
-                print(case.name)
-            return 0
+            return dry_run(spec)
         out = args.out if args.out is not None else Path("runs") / spec.name
-        with make_executor(
-            args.executor,
-            n_workers=args.workers,
-            scheduler=args.scheduler,
-            threads_per_worker=args.threads_per_worker,
-        ) as executor:
+        with (
+            sigterm_as_interrupt(),
+            make_executor(
+                args.executor,
+                n_workers=args.workers,
+                scheduler=args.scheduler,
+                threads_per_worker=args.threads_per_worker,
+            ) as executor,
+        ):
             result = run_campaign(
                 spec,
                 out,
@@ -107,6 +116,9 @@ def sweep_main(args: argparse.Namespace) -> int:
     except CampaignError as exc:
         print(f"pfdem sweep: {exc}", file=sys.stderr)
         return 2
+    except CampaignInterrupted as exc:
+        print(f"pfdem sweep: {exc} ({exc.result.out_dir})", file=sys.stderr)
+        return 130
     n_done, n_failed = result.count("completed"), result.count("failed")
     print(
         f"{spec.name}: {n_done} completed ({len(result.skipped)} already done), "
@@ -116,6 +128,45 @@ def sweep_main(args: argparse.Namespace) -> int:
         if r["status"] != "completed":
             print(f"  {r['name']}: {r['status']}: {r.get('error') or ''}", file=sys.stderr)
     return 0 if result.ok else 1
+
+
+def dry_run(spec: Any) -> int:
+    """List the cases, validating each one's config; 2 when any is invalid, else 0."""
+    from pfdem.campaigns.spec import build_cases, resolve_config
+
+    cases = build_cases(spec)  # raises for an invalid base (exit 2 in pfdem.cli.main)
+    invalid = 0
+    for case in cases:
+        try:
+            resolve_config(case.config)
+        except Exception as exc:  # ConfigError and friends: the message names the key
+            invalid += 1
+            print(f"{case.name}: invalid: {exc}")
+        else:
+            print(f"{case.name}: ok")
+    if invalid:
+        print(f"pfdem sweep: {invalid} of {len(cases)} case(s) invalid", file=sys.stderr)
+        return 2
+    print(f"{spec.name}: {len(cases)} case(s), all valid")
+    return 0
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within: SIGTERM (``kill``, a job scheduler) raises KeyboardInterrupt like Ctrl-C."""
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    try:
+        previous = signal.signal(signal.SIGTERM, interrupt)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def is_campaign_folder(folder: Path) -> bool:

@@ -3,11 +3,16 @@
 The campaign folder and its records are described in :mod:`pfdem.campaigns.records`.
 
 Resume semantics: a case whose status file says ``completed`` with the SHA-256 of the same
-resolved config (canonical JSON, sorted keys) is skipped. Every other case -- never run,
-``failed``, or left ``running`` by an interrupted campaign -- has its run folder removed and
-runs again. A case whose function raises is recorded ``failed`` with the error and its
-traceback; the others go on. A worker that dies is handled by
+resolved config (canonical JSON, sorted keys), and whose run folder is still there and not
+empty, is skipped. Every other case -- never run, ``failed``, ``interrupted``, left
+``running`` by a killed campaign, or whose run folder was deleted -- has its run folder
+removed and runs again. A case whose function raises is recorded ``failed`` with the error
+and its traceback; the others go on. A worker that dies is handled by
 :mod:`pfdem.campaigns.schedule`. Re-running the campaign retries failed cases.
+
+Interruption: a ``KeyboardInterrupt`` (Ctrl-C; the CLI turns SIGTERM into one) while cases
+run marks the cases in flight ``interrupted``, stops the executor's workers at once
+(:meth:`Executor.abort`), keeps every finished case and raises :class:`CampaignInterrupted`.
 
 Only the parent process writes ``status/`` and ``campaign.csv``; workers write only their
 case's run folder, so a killed worker cannot corrupt the campaign's records. Imports flow one
@@ -49,7 +54,7 @@ from pfdem.io.atomic import write_json
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CampaignResult", "CaseTask", "run_campaign", "run_pfdem_case"]
+__all__ = ["CampaignInterrupted", "CampaignResult", "CaseTask", "run_campaign", "run_pfdem_case"]
 
 
 @dataclass
@@ -80,6 +85,30 @@ class CampaignResult:
             if r["name"] == name:
                 return r
         raise KeyError(name)
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """The campaign was interrupted (Ctrl-C, SIGTERM); finished cases are kept.
+
+    Attributes
+    ----------
+    result : the records as they stood (cases in flight are ``interrupted``)
+    """
+
+    def __init__(self, result: CampaignResult) -> None:
+        super().__init__(
+            f"campaign interrupted: {result.count('completed')} of {len(result.records)} "
+            "case(s) completed and kept; re-run the same command to run the rest"
+        )
+        self.result = result
+
+
+def has_output(run_dir: Path) -> bool:
+    """Whether a case's run folder exists and holds something (else a completed case re-runs)."""
+    try:
+        return any(run_dir.iterdir())
+    except OSError:
+        return False
 
 
 class _Progress:
@@ -176,6 +205,7 @@ def run_campaign(
             previous is not None
             and previous.get("status") == "completed"
             and previous.get("config_hash") == digest
+            and has_output(out_dir / CASES_DIR / case.folder_name)
         ):
             records[case.name] = {**previous, **record}
             skipped.append(case.name)
@@ -216,6 +246,22 @@ def run_campaign(
             schedule_cases(
                 todo, executor, case_fn, finish, lambda it: _started(out_dir, it, executor)
             )
+    except KeyboardInterrupt:
+        for item in todo:
+            if item.record["status"] == "running":
+                item.record.update(
+                    status="interrupted",
+                    error="interrupted while running (Ctrl-C or SIGTERM); it re-runs next time",
+                    finished=now_iso(),
+                )
+                write_json(status_path(out_dir, item.case), item.record)
+        if executor is not None:
+            executor.abort()
+        save_csv()
+        bar.close()
+        raise CampaignInterrupted(
+            CampaignResult(out_dir, [records[c.name] for c in cases], skipped)
+        ) from None
     finally:
         bar.close()
         save_csv()

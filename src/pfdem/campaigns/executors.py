@@ -30,8 +30,10 @@ import concurrent.futures as cf
 import itertools
 import logging
 import os
+import signal
 import sys
 import threading
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from concurrent.futures.process import BrokenProcessPool
@@ -93,6 +95,10 @@ class Executor(ABC):
     def close(self) -> None:
         """Stop the workers (waits for nothing that was not already returned)."""
 
+    def abort(self) -> None:
+        """Stop now, ending the cases in flight (on interrupt); default: :meth:`close`."""
+        self.close()
+
     @property
     @abstractmethod
     def description(self) -> str:
@@ -110,8 +116,22 @@ class Executor(ABC):
         self.close()
 
 
-def _init_worker(threads: int) -> None:
-    """Process-pool initializer: cap the thread pools before numpy/numba are imported."""
+def _watch_parent(parent_pid: int, interval_s: float = 0.5) -> None:
+    """End this worker process as soon as its parent is gone (killed campaign)."""
+    while os.getppid() == parent_pid:
+        time.sleep(interval_s)
+    os._exit(1)
+
+
+def _init_worker(threads: int, parent_pid: int) -> None:
+    """Process-pool initializer: cap the thread pools before numpy/numba are imported.
+
+    Also: ignore SIGINT (a Ctrl-C in the terminal reaches the whole process group; the parent
+    decides, and stops the workers itself), and watch the parent: a worker whose parent died
+    (``kill -9`` of ``pfdem sweep``) exits instead of finishing its case for no one.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
     for name in THREAD_ENV_VARS:
         os.environ[name] = str(threads)
     # Only a main module imported by spawn can have loaded numba already; cap it then too.
@@ -166,7 +186,7 @@ class ProcessPoolExecutor(Executor):
                     max_workers=self.n_workers,
                     mp_context=multiprocessing.get_context(self._start_method),
                     initializer=_init_worker,
-                    initargs=(self.threads_per_worker,),
+                    initargs=(self.threads_per_worker, os.getpid()),
                 )
             return self._pool, self._generation
 
@@ -215,6 +235,20 @@ class ProcessPoolExecutor(Executor):
             pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self) -> None:
+        """Kill the worker processes (cases in flight end) and drop the pool."""
+        with self._lock:
+            pool, self._pool = self._pool, None
+            self._generation += 1
+        if pool is None:
+            return
+        processes = list(getattr(pool, "_processes", {}).values())  # no public handle in 3.11
+        for process in processes:
+            process.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.join(timeout=10)
 
 
 _dask_incidents = itertools.count()

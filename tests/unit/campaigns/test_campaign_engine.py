@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -182,3 +183,16 @@ def test_killed_worker_does_not_stop_or_corrupt_the_campaign(tmp_path: Path) -> 
     assert again.ok
     assert again.skipped == ["default", "x=0.5", "x=3", "x=4"]
     assert again.record("x=2")["summary"]["y"] == pytest.approx(4.0)
+
+
+def test_a_deleted_case_folder_is_rerun(tmp_path: Path, pool: ProcessPoolExecutor) -> None:
+    _run(_spec(), tmp_path, pool)
+    shutil.rmtree(tmp_path / "cases" / "x=2")
+    (tmp_path / "cases" / "x=3").mkdir(exist_ok=True)
+    for child in (tmp_path / "cases" / "x=3").iterdir():
+        child.unlink()  # emptied: nothing of the run is left either
+    again = _run(_spec(), tmp_path, pool)
+    assert sorted(again.skipped) == ["default", "x=0.5"]
+    assert again.ok and again.record("x=2")["attempts"] == 2
+    assert (tmp_path / "cases" / "x=2" / "ran.txt").is_file()
+    assert (tmp_path / "cases" / "x=3" / "ran.txt").is_file()
