@@ -37,9 +37,21 @@ class CaseTask:
     config_hash: str
 
 
+#: Environment variables naming the batch job a worker runs in (SLURM, PBS, LSF).
+BATCH_JOB_VARS = ("SLURM_JOB_ID", "PBS_JOBID", "LSB_JOBID")
+
+
+def batch_job_id() -> str | None:
+    """The id of the batch job this process runs in, if any."""
+    return next((os.environ[v] for v in BATCH_JOB_VARS if os.environ.get(v)), None)
+
+
 @dataclass(frozen=True)
 class CaseOutcome:
-    """What a worker returns for one case (also when the case raised)."""
+    """What a worker returns for one case (also when the case raised).
+
+    ``batch_job`` is the id of the batch job that ran it (None outside a batch job).
+    """
 
     status: str
     summary: dict[str, Any]
@@ -48,6 +60,7 @@ class CaseOutcome:
     pid: int
     error: str | None = None
     traceback: str | None = None
+    batch_job: str | None = None
 
 
 def execute_case(case_fn: CaseFn, task: CaseTask) -> CaseOutcome:
@@ -70,6 +83,7 @@ def execute_case(case_fn: CaseFn, task: CaseTask) -> CaseOutcome:
             pid=os.getpid(),
             error=f"{type(exc).__name__}: {exc}",
             traceback=traceback.format_exc(),
+            batch_job=batch_job_id(),
         )
     return CaseOutcome(
         status="completed",
@@ -77,6 +91,7 @@ def execute_case(case_fn: CaseFn, task: CaseTask) -> CaseOutcome:
         wall_time_s=time.perf_counter() - start,
         host=socket.gethostname(),
         pid=os.getpid(),
+        batch_job=batch_job_id(),
     )
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import logging
 import shutil
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,11 +116,16 @@ class _Progress:
 
     def __init__(self, total: int, done: int, name: str, enabled: bool) -> None:
         self._bar: Any = None
-        if enabled:
+        self._args = (total, done, name, enabled)
+        self.failed = 0
+
+    def start(self) -> None:
+        """Show the bar (once the executor is up: a cluster prints its own waiting line)."""
+        total, done, name, enabled = self._args
+        if enabled and self._bar is None:
             from tqdm.auto import tqdm
 
             self._bar = tqdm(total=total, initial=done, desc=name, unit="case", dynamic_ncols=True)
-        self.failed = 0
 
     def advance(self, record: Mapping[str, Any]) -> None:
         if record["status"] != "completed":
@@ -139,6 +144,7 @@ def run_campaign(
     out: str | Path | None = None,
     executor: Executor | None = None,
     *,
+    start_executor: Callable[[], Executor] | None = None,
     case_fn: CaseFn = run_pfdem_case,
     resolve: Resolver = resolve_config,
     progress: bool = True,
@@ -152,6 +158,9 @@ def run_campaign(
     out : campaign folder; default ``runs/<spec.name>``
     executor : where cases run; default a :class:`ProcessPoolExecutor` over all cores (closed
         at the end; an executor passed in is left open)
+    start_executor : instead of ``executor``: a factory called only when some case is to run
+        (a batch cluster then submits no job for a campaign that is done); the executor it
+        returns is closed at the end
     case_fn : picklable ``case_fn(task) -> summary``; default :func:`run_pfdem_case`
     resolve : validates a config mapping and fills its defaults (default: pfdem's config)
     progress : show a progress bar over cases
@@ -222,9 +231,9 @@ def run_campaign(
         )
         todo.append(PendingCase(case=case, task=task, record=record))
 
+    if executor is not None and start_executor is not None:
+        raise ValueError("give executor or start_executor, not both")
     own_executor = executor is None and bool(todo)
-    if own_executor:
-        executor = ProcessPoolExecutor()
     bar = _Progress(len(cases), len(cases) - len(todo), spec.name, progress)
 
     def save_csv() -> None:
@@ -238,6 +247,9 @@ def run_campaign(
 
     try:
         save_csv()
+        if own_executor:
+            executor = start_executor() if start_executor is not None else ProcessPoolExecutor()
+        bar.start()
         if todo:
             assert executor is not None
             log.info(

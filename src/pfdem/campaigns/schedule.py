@@ -106,6 +106,7 @@ def schedule_cases(
                 wall_time_s=outcome.wall_time_s,
                 host=outcome.host,
                 pid=outcome.pid,
+                batch_job=outcome.batch_job,
             )
         if lost and not inflight:
             if len(lost) == 1:

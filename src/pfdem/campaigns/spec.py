@@ -23,6 +23,9 @@ A campaign names a base run config and the axes swept around it::
     [labels]                                 # optional axis labels for figures
     "planar_front.tilt" = "tilt $e_d$ [-]"
 
+    [cluster]                                # optional: a batch cluster (cluster_options.py)
+    scheduler = "slurm"
+
 ``one_at_a_time`` varies one axis at a time around the base config (the paper's Tables 2-4:
 the bold default plus the explored values); the base itself is the case ``default`` and
 belongs to every axis. ``grid`` runs the full Cartesian product. Case names are readable:
@@ -49,15 +52,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pfdem.campaigns.cluster_options import check_cluster_table
+from pfdem.campaigns.errors import CampaignError
+
+__all__ = ["CampaignError", "CampaignSpec", "Case", "build_cases", "load_campaign"]
+
 MODES = ("one_at_a_time", "grid")
 FIT_MODELS = ("proportional", "linear", "power")  # as pfdem.analysis.fits.FIT_MODELS
 DEFAULT_CASE = "default"
 
 Resolver = Callable[[Mapping[str, Any]], dict[str, Any]]
-
-
-class CampaignError(ValueError):
-    """A campaign file is malformed or inconsistent."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,7 @@ class CampaignSpec:
     fits : config key -> fit models to apply along that axis
     theory : optional simulated-vs-theory definition
     labels : config or summary key -> figure axis label
+    cluster : the checked ``[cluster]`` table (:mod:`pfdem.campaigns.cluster_options`)
     source : the campaign file, when read from one
     """
 
@@ -99,6 +104,7 @@ class CampaignSpec:
     fits: dict[str, tuple[str, ...]] = field(default_factory=dict)
     theory: TheorySpec | None = None
     labels: dict[str, str] = field(default_factory=dict)
+    cluster: dict[str, Any] = field(default_factory=dict)
     source: Path | None = None
 
     def with_overrides(self, overrides: Sequence[str]) -> CampaignSpec:
@@ -116,6 +122,7 @@ class CampaignSpec:
             "fits": {k: list(v) for k, v in self.fits.items()},
             "theory": self.theory.to_dict() if self.theory else None,
             "labels": dict(self.labels),
+            "cluster": {k: list(v) if isinstance(v, tuple) else v for k, v in self.cluster.items()},
             "source": str(self.source) if self.source else None,
             "base": self.base,
         }
@@ -217,7 +224,7 @@ def campaign_from_mapping(
 
     ``campaign.base`` is a path (relative to ``root``) to a run config TOML, or an inline table.
     """
-    valid_tables = {"campaign", "axes", "fits", "theory", "labels"}
+    valid_tables = {"campaign", "axes", "fits", "theory", "labels", "cluster"}
     unknown = sorted(set(data) - valid_tables)
     if unknown:
         raise CampaignError(
@@ -292,6 +299,10 @@ def campaign_from_mapping(
 
     theory = _parse_theory(data.get("theory"))
     labels = {str(k): str(v) for k, v in data.get("labels", {}).items()}
+    raw_cluster = data.get("cluster", {})
+    if not isinstance(raw_cluster, Mapping):
+        raise CampaignError("[cluster] must be a table (see docs/campaigns.md)")
+    cluster = check_cluster_table(raw_cluster)
     return CampaignSpec(
         name=name,
         base=base,
@@ -302,6 +313,7 @@ def campaign_from_mapping(
         fits=fits,
         theory=theory,
         labels=labels,
+        cluster=cluster,
         source=source,
     )
 
