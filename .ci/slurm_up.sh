@@ -15,6 +15,7 @@ set -uo pipefail
 
 state="${1:-/tmp/pfdem-slurm}"
 mkdir -p "$state"
+chmod 0755 "$state"  # munged checks that every folder above its socket is searchable
 rm -f "$state/unavailable" "$state/env"
 
 unavailable() {
