@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from slurm_cluster import slurm, squeue_ids  # noqa: F401 -- slurm: the fixture
 
-from conftest import squeue_ids
 from pfdem.campaigns.cluster_options import ClusterOptions
 from pfdem.campaigns.engine import CampaignResult, run_campaign
 from pfdem.campaigns.records import read_status

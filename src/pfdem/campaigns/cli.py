@@ -201,10 +201,10 @@ def sweep_main(args: argparse.Namespace) -> int:
         spec = load_campaign(args.campaign)
         if args.overrides:
             spec = spec.with_overrides(args.overrides)
+        out = args.out if args.out is not None else Path("runs") / spec.name
+        start_executor = _executor_factory(args, spec, out)  # checks the cluster options
         if args.dry_run:
             return dry_run(spec)
-        out = args.out if args.out is not None else Path("runs") / spec.name
-        start_executor = _executor_factory(args, spec, out)
         with sigterm_as_interrupt():
             result = run_campaign(
                 spec,

@@ -98,6 +98,8 @@ def test_local_options_with_a_cluster_exit_2(
     table = '[cluster]\nscheduler = "slurm"\ncores = 2\nmemory = "1GB"\n'
     assert main(["sweep", str(_campaign(tmp_path, table)), "--workers", "2"]) == 2
     assert "--workers cannot be combined with a slurm cluster" in capsys.readouterr().err
+    assert main(["sweep", str(_campaign(tmp_path)), "--cluster", "slurm", "--dry-run"]) == 2
+    assert "cluster.cores is required for a slurm campaign" in capsys.readouterr().err
     bad = '[cluster]\nscheduler = "slurm"\ncores = "two"\n'
     assert main(["sweep", str(_campaign(tmp_path, bad)), "--dry-run"]) == 2
     assert "cluster.cores = 'two' must be an integer" in capsys.readouterr().err

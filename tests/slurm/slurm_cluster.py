@@ -1,4 +1,4 @@
-"""The slurm tests need a running SLURM cluster: .ci/slurm_up.sh starts a one-node one.
+"""Fixture and helpers of the slurm tests: they need a running SLURM cluster (.ci/slurm_up.sh).
 
 They are marked ``slurm`` and left out of the default suite; ``.ci/run`` starts the daemons and
 runs ``pytest -m slurm``. Where no cluster can be had, every test skips with the reason
