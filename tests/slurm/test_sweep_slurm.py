@@ -207,6 +207,9 @@ def test_a_cancelled_job_costs_a_rerun_of_its_case_and_nothing_else(tmp_path: Pa
     )
     assert {r["status"] for r in rows} == {"completed"}
     for record in result.records:
+        # set in the job script before the nanny spawned the worker: cores // cases_per_job
+        assert record["summary"]["numba_num_threads_env"] == 1
+        assert record["summary"]["malloc_trim_threshold_set"] == 0
         assert (tmp_path / "out" / record["run_dir"] / "ran.txt").is_file()
         assert read_status(tmp_path / "out" / "status" / f"{record['folder']}.json") is not None
     assert not set(executor.job_ids()) & squeue_ids(), "jobs left after close"
