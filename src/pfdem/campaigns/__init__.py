@@ -14,10 +14,13 @@ from typing import Any
 # Lazy: a spawned worker imports pfdem.campaigns.executors to run its initializer, which must
 # cap the thread pools before anything imports numpy or numba.
 _EXPORTS = {
+    "CampaignInterrupted": "engine",
     "CampaignResult": "engine",
     "CaseTask": "case_run",
     "run_campaign": "engine",
     "run_pfdem_case": "case_run",
+    "ClusterOptions": "cluster_options",
+    "JobQueueExecutor": "jobqueue",
     "DaskExecutor": "executors",
     "Executor": "executors",
     "ProcessPoolExecutor": "executors",
@@ -33,12 +36,15 @@ _EXPORTS = {
 
 __all__ = [
     "CampaignError",
+    "CampaignInterrupted",
     "CampaignResult",
     "CampaignSpec",
     "Case",
     "CaseTask",
+    "ClusterOptions",
     "DaskExecutor",
     "Executor",
+    "JobQueueExecutor",
     "ProcessPoolExecutor",
     "WorkerLostError",
     "build_cases",

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from pfdem.analysis.fits import fit_model, sim_vs_theory, theory_shape
+from pfdem.campaigns.records import load_records
 from pfdem.campaigns.spec import DEFAULT_CASE, format_value
 from pfdem.io.atomic import write_json
 
@@ -165,8 +166,6 @@ def _theory(
 
 def write_fits(out_dir: str | Path) -> dict[str, Any]:
     """Analyse a campaign folder and write its ``fits.json``; returns what was written."""
-    from pfdem.campaigns.records import load_records
-
     campaign, records = load_records(out_dir)
     result = analyze(campaign, records)
     write_json(Path(out_dir) / "fits.json", result)
