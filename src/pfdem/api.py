@@ -3,19 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from pfdem.config import Config, load_config
+from pfdem.driver.result import RunResult
 
-
-@dataclass(frozen=True)
-class RunResult:
-    """Where a run wrote its folder and its scalar results (SI, as in ``summary.json``)."""
-
-    out_dir: Path
-    summary: dict[str, Any]
+__all__ = ["RunResult", "resume", "run"]
 
 
 def run(

@@ -11,6 +11,7 @@ from typing import Any
 import tomli_w
 
 from pfdem.config.fields import ConfigError, Section
+from pfdem.config.registry import scenario_names, scenario_section
 from pfdem.config.sections import (
     COMMON_SECTIONS,
     ChemistrySection,
@@ -49,8 +50,6 @@ class Config:
 
 
 def _scenario_section(name: str) -> type[Section]:
-    from pfdem.scenarios import scenario_names, scenario_section
-
     try:
         return scenario_section(name)
     except KeyError:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
+from pfdem.config.registry import scenario_names, scenario_section
 from pfdem.config.sections import COMMON_SECTIONS
 
 
 def reference_markdown() -> str:
     """Every config key of every section and scenario, as Markdown (docs/config.md)."""
-    from pfdem.scenarios import scenario_names, scenario_section
-
     lines = [
         "# Configuration reference",
         "",

@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pfdem.api import RunResult
 from pfdem.config import Config, load_config
+from pfdem.driver.result import RunResult
 from pfdem.driver.simulation import Simulation
 from pfdem.io.run_folder import CONFIG_FILE, RunFolder, base_meta, now_iso
 from pfdem.scenarios import scenario_class

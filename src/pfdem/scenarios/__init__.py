@@ -1,35 +1,23 @@
 """Scenarios: geometry, zones, initial state and measures of each kind of run.
 
 Each scenario module defines a config section class and a :class:`~pfdem.scenarios.base.Scenario`
-subclass; it is registered here by name (the value of ``run.scenario``).
+subclass ``SCENARIO``; it is registered by name (the value of ``run.scenario``) in
+:mod:`pfdem.config.registry`.
 """
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
+from pfdem.config.registry import scenario_module, scenario_names, scenario_section
+
 if TYPE_CHECKING:
-    from pfdem.config import Section
     from pfdem.scenarios.base import Scenario
 
-_MODULES: dict[str, str] = {
-    "grain_on_plate": "pfdem.scenarios.grain_on_plate",
-    "indentation": "pfdem.scenarios.indentation",
-    "planar_front": "pfdem.scenarios.planar_front",
-}
-
-
-def scenario_names() -> list[str]:
-    return sorted(_MODULES)
+__all__ = ["scenario_class", "scenario_names", "scenario_section"]
 
 
 def scenario_class(name: str) -> type[Scenario]:
     """The Scenario subclass registered as ``name`` (KeyError if unknown)."""
-    module = importlib.import_module(_MODULES[name])
-    cls: type[Scenario] = module.SCENARIO
+    cls: type[Scenario] = scenario_module(name).SCENARIO
     return cls
-
-
-def scenario_section(name: str) -> type[Section]:
-    return scenario_class(name).section
