@@ -1,4 +1,9 @@
-"""Python API mirroring the CLI: ``pfdem.run(config)`` runs one scenario into a run folder."""
+"""Python API mirroring the CLI: ``pfdem.run(config)`` runs one scenario into a run folder.
+
+Overrides are given either as ``section.key=value`` strings, as on the command line
+(``["run.end_time_s=86400", "indentation.pressure_pa=2e8"]``, values parsed as TOML), or as a
+mapping of ``section.key`` to the value itself (``{"run.end_time_s": 86400}``).
+"""
 
 from __future__ import annotations
 
@@ -11,12 +16,15 @@ from pfdem.driver.result import RunResult
 
 __all__ = ["RunResult", "resume", "run"]
 
+Overrides = Iterable[str] | Mapping[str, Any]
+
 
 def run(
     config: str | Path | Mapping[str, Any] | Config,
     out: str | Path | None = None,
-    overrides: Iterable[str] = (),
+    overrides: Overrides = (),
     *,
+    force: bool = False,
     command: str | None = None,
     progress: bool | None = None,
 ) -> RunResult:
@@ -26,18 +34,32 @@ def run(
     ----------
     config : TOML path, nested mapping or :class:`Config`
     out : run folder; default ``runs/<scenario>-<timestamp>``
-    overrides : ``section.key=value`` strings applied before validation
+    overrides : ``["section.key=value", ...]`` or ``{"section.key": value, ...}``, applied
+        before validation
+    force : replace a run already in ``out`` (its files are removed only once the new run
+        is set up); without it an occupied folder raises :class:`~pfdem.io.lock.RunFolderError`
     command : command line recorded in ``meta.json``
     progress : force the progress bar on/off (default: ``output.progress``)
+
+    Examples
+    --------
+    >>> pfdem.run("examples/planar_front.toml", "runs/pf", {"run.end_time_s": 86400})
+    ... # doctest: +SKIP
     """
     from pfdem.driver.runner import run_scenario
 
     cfg = load_config(config, overrides)
-    return run_scenario(cfg, out, command=command, progress=progress)
+    return run_scenario(cfg, out, force=force, command=command, progress=progress)
 
 
-def resume(out: str | Path, *, progress: bool | None = None) -> RunResult:
-    """Continue an interrupted run from its last checkpoint."""
+def resume(
+    out: str | Path, overrides: Overrides = (), *, progress: bool | None = None
+) -> RunResult:
+    """Continue an interrupted run from its last checkpoint.
+
+    ``overrides`` may change only keys declared safe mid-run (the end time, output
+    intervals; see docs/config.md); each change is recorded in ``meta.json``.
+    """
     from pfdem.driver.runner import resume_run
 
-    return resume_run(Path(out), progress=progress)
+    return resume_run(Path(out), overrides, progress=progress)

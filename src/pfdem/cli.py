@@ -17,6 +17,7 @@ from pfdem.cli_args import add_overrides_argument
 from pfdem.config import ConfigError
 from pfdem.diffusion import LinearSolverError
 from pfdem.driver.simulation import SimulationDivergedError
+from pfdem.io.lock import RunFolderError
 
 log = logging.getLogger("pfdem")
 
@@ -35,15 +36,30 @@ def _add_run_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("config", nargs="?", type=Path, help="TOML config file")
     p.add_argument(
-        "--out", type=Path, default=None, help="run folder (default runs/<scenario>-<time>)"
+        "--out",
+        type=Path,
+        default=None,
+        help="run folder (default runs/<scenario>-<time>); one holding another run is refused",
     )
-    add_overrides_argument(p, "override a config value (repeatable), e.g. --set run.end_time_s=1e5")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the run already in --out (removed only once the new run is set up)",
+    )
+    add_overrides_argument(
+        p,
+        "override a config value (repeatable), e.g. --set run.end_time_s=1e5; with --resume "
+        "only keys safe mid-run (end time, output intervals)",
+    )
     p.add_argument(
         "--resume",
         type=Path,
         default=None,
         metavar="DIR",
-        help="continue the interrupted run in DIR from its last checkpoint",
+        help=(
+            "continue the interrupted run in DIR from its last checkpoint (config.toml must "
+            "match the checkpoint; restarts from config.toml if there is no checkpoint yet)"
+        ),
     )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=_run_main)
@@ -54,14 +70,24 @@ def _run_main(args: argparse.Namespace) -> int:
 
     progress = False if args.no_progress else None
     if args.resume is not None:
-        if args.config is not None or args.overrides:
-            raise ConfigError("--resume takes the run folder only (no CONFIG, no --set)")
-        result = resume(args.resume, progress=progress)
+        if args.config is not None or args.out is not None or args.force:
+            raise ConfigError(
+                "--resume DIR takes the run folder only (no CONFIG, --out or --force; "
+                "--set only for keys safe mid-run)"
+            )
+        result = resume(args.resume, args.overrides, progress=progress)
     else:
         if args.config is None:
             raise ConfigError("pfdem run needs a CONFIG.toml (or --resume DIR)")
         command = "pfdem " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-        result = run(args.config, args.out, args.overrides, command=command, progress=progress)
+        result = run(
+            args.config,
+            args.out,
+            args.overrides,
+            force=args.force,
+            command=command,
+            progress=progress,
+        )
     status = result.summary.get("status")
     print(f"{status}: {result.out_dir}")
     return 0 if status == "completed" else 3
@@ -126,6 +152,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         code: int = args.func(args)
     except ConfigError as exc:
         print(f"pfdem: configuration error: {exc}", file=sys.stderr)
+        return 2
+    except RunFolderError as exc:
+        print(f"pfdem: run folder: {exc}", file=sys.stderr)
         return 2
     except FileNotFoundError as exc:
         print(f"pfdem: {exc}", file=sys.stderr)

@@ -123,12 +123,3 @@ def test_resume_after_kill_matches_uninterrupted(examples_dir, tmp_path):
         xr.open_dataset(RunFolder(tmp_path / "ref").snapshot_paths()[-1]) as b,
     ):
         np.testing.assert_array_equal(a["eta"].values, b["eta"].values)
-
-
-def test_reused_run_folder_holds_only_the_new_run(examples_dir, tmp_path):
-    out = tmp_path / "again"
-    pfdem.run(examples_dir / "planar_front.toml", out, [*SMALL, "output.snapshot_interval_s=8640"])
-    many = len(RunFolder(out).snapshot_paths())
-    pfdem.run(examples_dir / "planar_front.toml", out, SMALL)
-    assert len(RunFolder(out).snapshot_paths()) < many
-    assert RunFolder(out).read_series()["time_s"][-1] == pytest.approx(172800.0)

@@ -114,6 +114,7 @@ class Calibrator:
                 "output.figures=false",
                 "output.vtk=false",
             ],
+            force=True,  # the calibration owns its runs/ folder
             progress=False,
         )
         point = SimulatedPoint(

@@ -24,10 +24,17 @@ def param(
     lt: float | None = None,
     le: float | None = None,
     choices: Iterable[Any] | None = None,
+    resume_safe: bool = False,
 ) -> Any:
-    """Declare a config field with its documentation and allowed range."""
+    """Declare a config field with its documentation and allowed range.
+
+    ``resume_safe`` marks a key that may change when a run is resumed (``pfdem run --resume
+    DIR --set key=value``) because it does not change the physics or the steps taken so far
+    (the end time, output intervals).
+    """
     metadata = {
         "doc": doc,
+        "resume_safe": resume_safe,
         "gt": gt,
         "ge": ge,
         "lt": lt,
@@ -179,7 +186,10 @@ class Section:
             allowed = _range_text(f.metadata)
             if kind in (str, bool) and f.metadata.get("choices") is None:
                 allowed = "string" if kind is str else "true or false"
-            rows.append((f.name, default, allowed, f.metadata.get("doc", "")))
+            doc = f.metadata.get("doc", "")
+            if f.metadata.get("resume_safe"):
+                doc += "; may be changed on `--resume`"
+            rows.append((f.name, default, allowed, doc))
         return rows
 
 

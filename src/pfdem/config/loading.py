@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -44,9 +47,38 @@ class Config:
     def to_toml(self) -> str:
         return tomli_w.dumps(self.to_mapping())
 
-    def replace(self, overrides: Iterable[str]) -> Config:
+    def replace(self, overrides: Iterable[str] | Mapping[str, Any]) -> Config:
         """A new config with ``section.key=value`` overrides applied and re-validated."""
         return config_from_mapping(apply_overrides(self.to_mapping(), overrides))
+
+    def flat(self) -> dict[str, Any]:
+        """Every set value as ``{"section.key": value}`` (sequences as lists)."""
+        return flatten(self.to_mapping())
+
+    def digest(self) -> str:
+        """SHA-256 of the resolved configuration (canonical JSON of :meth:`to_mapping`)."""
+        text = json.dumps(self.to_mapping(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    def resume_safe_keys(self) -> frozenset[str]:
+        """The ``section.key`` names declared safe to change when the run is resumed."""
+        sections = (self.run, self.phase_field, self.chemistry, self.numerics, self.output)
+        return frozenset(
+            f"{s.section_name}.{f.name}"
+            for s in (*sections, self.scenario)
+            for f in dataclasses.fields(s)
+            if f.metadata.get("resume_safe")
+        )
+
+
+def flatten(data: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"section": {"key": v}}`` → ``{"section.key": v}``."""
+    return {
+        f"{name}.{key}": value
+        for name, table in data.items()
+        if isinstance(table, Mapping)
+        for key, value in table.items()
+    }
 
 
 def _scenario_section(name: str) -> type[Section]:
@@ -100,30 +132,78 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+def override_items(overrides: Iterable[str] | Mapping[str, Any]) -> list[tuple[str, str, Any]]:
+    """(section, key, value) of each override: ``section.key=value`` strings, or a mapping
+    ``{"section.key": value}`` whose values are taken as they are (strings still converted)."""
+    if isinstance(overrides, str):
+        raise ConfigError(f"overrides must be a list of strings or a mapping, got {overrides!r}")
+    if not isinstance(overrides, Mapping):
+        items = []
+        for text in overrides:
+            if not isinstance(text, str):
+                raise ConfigError(
+                    f"override {text!r} must be a string section.key=value (or pass a mapping "
+                    '{"section.key": value})'
+                )
+            items.append(parse_override(text))
+        return items
+    items = []
+    for path, value in overrides.items():
+        if not isinstance(path, str) or "." not in path:
+            raise ConfigError(f"override key {path!r} must look like section.key")
+        section, key = path.strip().split(".", 1)
+        items.append((section, key, value))
+    return items
+
+
+def apply_overrides(
+    data: Mapping[str, Any], overrides: Iterable[str] | Mapping[str, Any]
+) -> dict[str, Any]:
     """Return a deep copy of ``data`` with the overrides applied."""
     out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
-    for text in overrides:
-        section, key, value = parse_override(text)
-        out.setdefault(section, {})[key] = value
+    for section, key, value in override_items(overrides):
+        table = out.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"override {section}.{key}: {section} is not a table")
+        table[key] = value
     return out
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable, binary or malformed file is a ConfigError."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"config file {path} is a folder, not a TOML file")
     if not path.is_file():
         raise ConfigError(f"config file {path} does not exist")
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"config file {path} cannot be read: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte {exc.start} is {raw[exc.start : exc.start + 1]!r}); "
+            "a config is a TOML text file"
+        ) from None
+    if "\x00" in text:
+        raise ConfigError(f"{path}: binary data (NUL bytes); a config is a TOML text file")
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
 
 
 def load_config(
-    source: str | Path | Mapping[str, Any] | Config, overrides: Iterable[str] = ()
+    source: str | Path | Mapping[str, Any] | Config,
+    overrides: Iterable[str] | Mapping[str, Any] = (),
 ) -> Config:
-    """Load a config from a TOML path, a mapping or an existing Config, with overrides."""
+    """Load a config from a TOML path, a mapping or an existing Config, with overrides.
+
+    ``overrides`` is a list of ``"section.key=value"`` strings (values parsed as TOML) or a
+    mapping ``{"section.key": value}``.
+    """
     if isinstance(source, Config):
         return source.replace(overrides) if overrides else source
     data = dict(source) if isinstance(source, Mapping) else read_toml(source)

@@ -15,9 +15,9 @@ class RunSection(Section):
 
     section_name: ClassVar[str] = "run"
     scenario: str = param(doc="registered scenario name (see `pfdem run --help`)")
-    end_time_s: float = param(doc="simulated time to reach [s]", gt=0.0)
+    end_time_s: float = param(doc="simulated time to reach [s]", gt=0.0, resume_safe=True)
     seed: int = param(0, doc="seed of every random draw of the run", ge=0)
-    max_steps: int = param(10_000_000, doc="hard cap on time steps", gt=0)
+    max_steps: int = param(10_000_000, doc="hard cap on time steps", gt=0, resume_safe=True)
 
 
 @dataclass(frozen=True)
@@ -98,17 +98,26 @@ class OutputSection(Section):
 
     section_name: ClassVar[str] = "output"
     series_interval_s: float | None = param(
-        None, doc="interval of series.csv rows [s]; default end_time/200", gt=0.0
+        None, doc="interval of series.csv rows [s]; default end_time/200", gt=0.0, resume_safe=True
     )
     snapshot_interval_s: float | None = param(
-        None, doc="interval of netCDF field snapshots [s]; default end_time/10", gt=0.0
+        None,
+        doc="interval of netCDF field snapshots [s]; default end_time/10",
+        gt=0.0,
+        resume_safe=True,
     )
     checkpoint_interval_s: float | None = param(
-        None, doc="interval of checkpoints [s]; default end_time/20", gt=0.0
+        None, doc="interval of checkpoints [s]; default end_time/20", gt=0.0, resume_safe=True
     )
-    vtk: bool = param(True, doc="also write VTK image data (.vti) of each snapshot")
-    figures: bool = param(True, doc="draw the scenario's figures at the end of the run")
-    progress: bool = param(True, doc="show a progress bar with simulated time and ETA")
+    vtk: bool = param(
+        True, doc="also write VTK image data (.vti) of each snapshot", resume_safe=True
+    )
+    figures: bool = param(
+        True, doc="draw the scenario's figures at the end of the run", resume_safe=True
+    )
+    progress: bool = param(
+        True, doc="show a progress bar with simulated time and ETA", resume_safe=True
+    )
 
 
 COMMON_SECTIONS: tuple[type[Section], ...] = (

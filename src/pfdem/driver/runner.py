@@ -1,21 +1,39 @@
-"""Build a scenario from a config, run it through :class:`Simulation`, finish the run folder."""
+"""Build a scenario from a config, run it through :class:`Simulation`, finish the run folder.
+
+A run holds its folder's lock (:class:`~pfdem.io.lock.RunFolderLock`) from the first check
+to the last write. A fresh run refuses a folder that holds another run unless ``force``;
+even then the old files are removed only once the new scenario has been built (config
+validated, arrays allocated). A resume checks config.toml against the checkpoint
+(:mod:`pfdem.driver.resume_checks`).
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
 import logging
 import time
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from pfdem.config import Config, load_config
 from pfdem.driver.result import RunResult
+from pfdem.driver.resume_checks import (
+    apply_resume_overrides,
+    check_against_checkpoint,
+    run_config_record,
+)
 from pfdem.driver.simulation import Simulation
-from pfdem.io.run_folder import CONFIG_FILE, RunFolder, base_meta, now_iso
+from pfdem.io.lock import RunFolderError, RunFolderLock
+from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
 
 log = logging.getLogger(__name__)
+
+
+class RunFolderOccupiedError(RunFolderError):
+    """The folder holds another run and replacing it was not asked for."""
 
 
 def default_out_dir(config: Config) -> Path:
@@ -28,7 +46,7 @@ def build_scenario(config: Config) -> Scenario:
 
 
 def _simulation(
-    config: Config, scenario: Scenario, folder: RunFolder, progress: bool
+    config: Config, scenario: Scenario, folder: RunFolder, progress: bool | None
 ) -> Simulation:
     out, end = config.output, config.run.end_time_s
     to_internal = scenario.scaling.time_to_internal
@@ -41,7 +59,8 @@ def _simulation(
         snapshot_interval=to_internal(out.snapshot_interval_s or end / 10),
         checkpoint_interval=to_internal(out.checkpoint_interval_s or end / 20),
         vtk=out.vtk,
-        progress=progress,
+        progress=config.output.progress if progress is None else progress,
+        run_config=run_config_record(config),
     )
 
 
@@ -64,49 +83,186 @@ def _finish(config: Config, scenario: Scenario, sim: Simulation, folder: RunFold
     return RunResult(folder.path, summary)
 
 
+def _record_failure(
+    scenario: Scenario, sim: Simulation, folder: RunFolder, exc: BaseException
+) -> None:
+    """meta.json and summary.json say how and where the run stopped."""
+    interrupted = isinstance(exc, KeyboardInterrupt)
+    status = "interrupted" if interrupted else "failed"
+    cause = f"{type(exc).__name__}: {exc}"
+    folder.update_meta(status=status, error=cause, finished=now_iso())
+    if interrupted:
+        return  # resumable as it is; a summary would claim a result
+    folder.write_summary(
+        {
+            "status": status,
+            "error": cause,
+            "failed_at_time_s": scenario.time_s,
+            "steps": scenario.model.steps,
+            "last_checkpoint_time_s": sim.last_checkpoint_time_s,
+            "series_rows": len(sim.rows),
+        }
+    )
+
+
 def _run(
     config: Config, scenario: Scenario, sim: Simulation, folder: RunFolder, fresh: bool
 ) -> RunResult:
     try:
         sim.run(fresh=fresh)
-        return _finish(config, scenario, sim, folder)
     except BaseException as exc:
-        folder.update_meta(
-            status="failed", error=f"{type(exc).__name__}: {exc}", finished=now_iso()
-        )
+        try:
+            _record_failure(scenario, sim, folder, exc)
+        except OSError:
+            log.exception("could not record the failure in %s", folder.path)
         raise
+    return _finish(config, scenario, sim, folder)
+
+
+def _start_fresh(
+    config: Config,
+    folder: RunFolder,
+    scenario: Scenario,
+    meta: dict[str, Any],
+    progress: bool | None,
+) -> RunResult:
+    folder.remove_run()
+    folder.create()
+    folder.write_config(config.to_toml())
+    folder.write_meta(meta)
+    sim = _simulation(config, scenario, folder, progress)
+    return _run(config, scenario, sim, folder, fresh=True)
 
 
 def run_scenario(
     config: Config,
     out: str | Path | None = None,
     *,
+    force: bool = False,
     command: str | None = None,
     progress: bool | None = None,
 ) -> RunResult:
-    """Run ``config`` into the folder ``out`` (created; existing files are overwritten)."""
-    folder = RunFolder(out if out is not None else default_out_dir(config))
-    folder.create()
-    folder.write_config(config.to_toml())
-    folder.write_meta(base_meta(command, config.run.seed, config.run.scenario))
-    t0 = time.perf_counter()
-    scenario = build_scenario(config)
-    log.info("built %s in %.2f s", config.run.scenario, time.perf_counter() - t0)
-    show = config.output.progress if progress is None else progress
-    sim = _simulation(config, scenario, folder, show)
-    return _run(config, scenario, sim, folder, fresh=True)
+    """Run ``config`` into the folder ``out``.
+
+    A folder holding another run is refused (:class:`RunFolderOccupiedError`) unless
+    ``force``; with ``force`` its run files are replaced once the new scenario is built.
+    Files in it that are not part of a run are left alone.
+    """
+    path = Path(out) if out is not None else default_out_dir(config)
+    created = not path.exists()
+    folder = RunFolder(path)
+    lock = RunFolderLock(path)
+    lock.acquire()
+    try:
+        try:
+            existing = folder.run_entries()
+            if existing and not force:
+                raise RunFolderOccupiedError(
+                    f"{path} holds another run ({', '.join(existing)}); choose another --out, "
+                    "or pass --force (force=True) to replace it: the old files are removed "
+                    "only once the new run has been set up"
+                )
+            folder.remove_orphan_tmp_files()
+            t0 = time.perf_counter()
+            scenario = build_scenario(config)
+            log.info("built %s in %.2f s", config.run.scenario, time.perf_counter() - t0)
+        except BaseException:
+            if created:
+                lock.release()
+                _remove_empty(path)
+            raise
+        meta = base_meta(command, config.run.seed, config.run.scenario)
+        meta["config_digest"] = config.digest()
+        return _start_fresh(config, folder, scenario, meta, progress)
+    finally:
+        lock.release()
 
 
-def resume_run(out: Path, *, progress: bool | None = None) -> RunResult:
-    """Continue the run in ``out`` from its last checkpoint (same result as uninterrupted)."""
-    folder = RunFolder(out)
-    if not (out / CONFIG_FILE).exists() or not folder.has_checkpoint():
-        raise FileNotFoundError(f"{out} has no {CONFIG_FILE} and checkpoint to resume from")
-    config = load_config(out / CONFIG_FILE)
-    scenario = build_scenario(config)
-    show = config.output.progress if progress is None else progress
-    sim = _simulation(config, scenario, folder, show)
-    sim.load_state_dict(folder.read_checkpoint())
-    folder.update_meta(status="running", resumed=now_iso())
-    log.info("resuming %s at t = %.6g s", out, scenario.time_s)
-    return _run(config, scenario, sim, folder, fresh=False)
+def _remove_empty(path: Path) -> None:
+    """Remove the folders a refused run created (only the empty ones)."""
+    for folder in (path, *path.parents):
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
+def resume_run(
+    out: str | Path,
+    overrides: Iterable[str] | Mapping[str, Any] = (),
+    *,
+    progress: bool | None = None,
+) -> RunResult:
+    """Continue the run in ``out`` from its last checkpoint (same result as uninterrupted).
+
+    config.toml must match the checkpoint's configuration except in resume-safe keys;
+    ``overrides`` may change resume-safe keys only; meta.json records every change. A run
+    killed before its first checkpoint restarts from config.toml.
+    """
+    path = Path(out)
+    if not path.is_dir():
+        raise RunFolderError(f"{path} does not exist or is not a folder: nothing to resume")
+    folder = RunFolder(path)
+    with RunFolderLock(path):
+        if not (path / CONFIG_FILE).is_file():
+            raise RunFolderError(f"{path} has no {CONFIG_FILE}: not a run folder to resume")
+        folder.remove_orphan_tmp_files()
+        stored = load_config(path / CONFIG_FILE)
+        if not folder.has_checkpoint():
+            config, changes = apply_resume_overrides(stored, overrides)
+            log.warning("%s has no checkpoint yet: restarting it from %s", path, CONFIG_FILE)
+            scenario = build_scenario(config)
+            meta = _previous_meta(folder)
+            meta.update(status="running", restarted=now_iso(), config_digest=config.digest())
+            meta.pop("finished", None)
+            meta.pop("error", None)
+            _log_changes(meta, changes, 0.0, "--resume --set")
+            return _start_fresh(config, folder, scenario, meta, progress)
+        try:
+            state = folder.read_checkpoint()
+        except (OSError, ValueError, KeyError) as exc:
+            raise RunFolderError(
+                f"{path}/checkpoint.npz cannot be read ({type(exc).__name__}: {exc}); remove "
+                f"it to restart the run from {CONFIG_FILE}"
+            ) from None
+        record = state.get("run_config")
+        if record is None:
+            log.warning("the checkpoint in %s predates config records: unchecked", path)
+        edited = check_against_checkpoint(stored, record)
+        config, changes = apply_resume_overrides(stored, overrides)
+        scenario = build_scenario(config)
+        sim = _simulation(config, scenario, folder, progress)
+        sim.load_state_dict(state)
+        if config.run.end_time_s < scenario.time_s:
+            raise RunFolderError(
+                f"run.end_time_s = {config.run.end_time_s!r} is before the checkpoint's time "
+                f"{scenario.time_s:.6g} s: the end time may only be moved later"
+            )
+        meta = _previous_meta(folder)
+        _log_changes(meta, edited, scenario.time_s, f"{CONFIG_FILE} edited")
+        _log_changes(meta, changes, scenario.time_s, "--resume --set")
+        if changes:
+            folder.write_config(config.to_toml())
+        (path / SUMMARY_FILE).unlink(missing_ok=True)
+        meta.update(status="running", resumed=now_iso(), config_digest=config.digest())
+        meta.pop("finished", None)
+        meta.pop("error", None)
+        folder.write_meta(meta)
+        log.info("resuming %s at t = %.6g s", path, scenario.time_s)
+        return _run(config, scenario, sim, folder, fresh=False)
+
+
+def _previous_meta(folder: RunFolder) -> dict[str, Any]:
+    try:
+        return folder.read_meta()
+    except (OSError, ValueError):
+        return {}
+
+
+def _log_changes(
+    meta: dict[str, Any], changes: Mapping[str, Any], time_s: float, source: str
+) -> None:
+    if changes:
+        meta.setdefault("resume_changes", []).append(
+            {"at": now_iso(), "at_time_s": time_s, "source": source, "changes": dict(changes)}
+        )

@@ -64,6 +64,7 @@ class Simulation:
         checkpoint_interval: float,
         vtk: bool = True,
         progress: bool = True,
+        run_config: dict[str, Any] | None = None,
     ) -> None:
         self.scenario = scenario
         self.folder = folder
@@ -79,6 +80,10 @@ class Simulation:
         self.initial_mass = scenario.mass()
         self.wall_time_before = 0.0
         self.stop_reason = ""
+        self.run_config = run_config
+        """Stored in each checkpoint (``run_config``) so that a resume can check config.toml."""
+        self.last_checkpoint_time_s: float | None = None
+        self._t_start = time.perf_counter()
 
     # -- outputs ----------------------------------------------------------------------------
     def mass_balance_error(self) -> float:
@@ -114,10 +119,13 @@ class Simulation:
             "initial_mass": self.initial_mass,
             "wall_time_s": self.wall_time_before + (time.perf_counter() - self._t_start),
         }
+        if self.run_config is not None:
+            state["run_config"] = self.run_config
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         driver = state.pop("driver")
+        state.pop("run_config", None)
         self.scenario.load_state_dict(state)
         self.rows = [dict(r) for r in driver["rows"]]
         self.snapshot_index = int(driver["snapshot_index"])
@@ -126,10 +134,12 @@ class Simulation:
         self.checkpoints.next_time = float(driver["checkpoints_next"])
         self.initial_mass = float(driver["initial_mass"])
         self.wall_time_before = float(driver["wall_time_s"])
+        self.last_checkpoint_time_s = self.scenario.time_s
 
     def write_checkpoint(self) -> None:
         self.folder.write_checkpoint(self.state_dict())
         self.folder.write_series(self.rows)
+        self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
     def check_state(self) -> None:

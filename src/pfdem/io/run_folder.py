@@ -8,7 +8,8 @@
     checkpoint.npz   last checkpoint (state of the model and of the driver)
     figures/         the scenario's figures, drawn from the files above
 
-Every file is written atomically (:mod:`pfdem.io.atomic`).
+Every file is written atomically (:mod:`pfdem.io.atomic`); while a run writes the folder it
+holds the folder's lock (:mod:`pfdem.io.lock`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pfdem import __version__
-from pfdem.io.atomic import atomic_path, write_json, write_text, write_with
+from pfdem.io.atomic import (
+    atomic_path,
+    remove_orphan_tmp_files,
+    write_json,
+    write_text,
+    write_with,
+)
 
 CONFIG_FILE = "config.toml"
 META_FILE = "meta.json"
@@ -36,6 +43,8 @@ SERIES_FILE = "series.csv"
 CHECKPOINT_FILE = "checkpoint.npz"
 FIELDS_DIR = "fields"
 FIGURES_DIR = "figures"
+RUN_FILES = (CONFIG_FILE, META_FILE, SUMMARY_FILE, SERIES_FILE, CHECKPOINT_FILE)
+"""Files of a run, beside the ``fields/`` and ``figures/`` folders."""
 
 
 def git_hash() -> str:
@@ -83,16 +92,38 @@ class RunFolder:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
 
-    def create(self) -> None:
-        """Make the folder; a previous run's files in it are removed first (none mixes in)."""
-        for name in (CONFIG_FILE, META_FILE, SUMMARY_FILE, SERIES_FILE, CHECKPOINT_FILE):
-            (self.path / name).unlink(missing_ok=True)
+    def run_entries(self) -> list[str]:
+        """What of a run the folder holds (file names, ``fields/ (n files)`` ...); [] if none."""
+        found = [name for name in RUN_FILES if (self.path / name).exists()]
+        for sub in (FIELDS_DIR, FIGURES_DIR):
+            folder = self.path / sub
+            count = sum(1 for f in folder.iterdir() if f.is_file()) if folder.is_dir() else 0
+            if count:
+                found.append(f"{sub}/ ({count} files)")
+        return found
+
+    def remove_run(self, keep: tuple[str, ...] = ()) -> None:
+        """Remove a previous run's files (not other files), except the names in ``keep``."""
+        for name in RUN_FILES:
+            if name not in keep:
+                (self.path / name).unlink(missing_ok=True)
         for sub in (FIELDS_DIR, FIGURES_DIR):
             for old in (self.path / sub).glob("*") if (self.path / sub).is_dir() else ():
                 if old.is_file():
                     old.unlink()
+
+    def create(self) -> None:
+        """Make the folder and its ``fields/`` and ``figures/`` (the caller cleared it)."""
         (self.path / FIELDS_DIR).mkdir(parents=True, exist_ok=True)
         (self.path / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
+
+    def remove_orphan_tmp_files(self) -> list[Path]:
+        """Remove temporary files left by a killed write (hold the folder's lock)."""
+        removed = []
+        for folder in (self.path, self.path / FIELDS_DIR, self.path / FIGURES_DIR):
+            if folder.is_dir():
+                removed += remove_orphan_tmp_files(folder)
+        return removed
 
     # -- config / meta / summary ------------------------------------------------------------
     def write_config(self, toml_text: str) -> None:
@@ -196,7 +227,7 @@ class RunFolder:
         target = self.snapshot_path(index, "")
         with atomic_path(target.with_suffix(".vti")) as tmp:
             written = imageToVTK(
-                str(tmp.with_suffix("")),
+                str(tmp),
                 origin=tuple(origin),
                 spacing=tuple(spacing),
                 cellData=cell_data,
