@@ -143,7 +143,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run_failure_types() -> tuple[type[BaseException], ...]:
+    """Errors that end a run that had started (exit 4): divergence, solver, DEM, coupling."""
+    from pfdem.coupling.pf_to_dem import GrainDetectionError
+    from pfdem.dem.equilibrium import EquilibriumError
+
+    return (SimulationDivergedError, LinearSolverError, EquilibriumError, GrainDetectionError)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit status: 0 done, 1 a result below its target, 2 bad input (nothing computed, or
+    a path that cannot be read or written), 3 stopped early (max_steps), 4 the run failed."""
     parser = build_parser()
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
@@ -156,12 +166,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RunFolderError as exc:
         print(f"pfdem: run folder: {exc}", file=sys.stderr)
         return 2
-    except FileNotFoundError as exc:
-        print(f"pfdem: {exc}", file=sys.stderr)
+    except OSError as exc:
+        where = exc.filename if exc.filename is not None else ""
+        reason = exc.strerror or str(exc)
+        print(f"pfdem: cannot use {where}: {reason}" if where else f"pfdem: {exc}", file=sys.stderr)
         return 2
-    except (SimulationDivergedError, LinearSolverError) as exc:
-        print(f"pfdem: the run failed: {exc}", file=sys.stderr)
-        return 4
+    except Exception as exc:
+        if isinstance(exc, _run_failure_types()):
+            print(f"pfdem: the run failed: {exc}", file=sys.stderr)
+            return 4
+        raise
     return code
 
 

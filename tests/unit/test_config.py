@@ -60,7 +60,7 @@ def test_unknown_scenario_lists_valid():
     [
         ("phase_field.interface_width_cells=2", r"interface_width_cells = 2.0 .*>= 3"),
         ("planar_front.cell_size_m=-1e-6", r"cell_size_m = -1e-06 .*> 0"),
-        ("run.end_time_s=nan", r"end_time_s: must be a finite number"),
+        ("run.end_time_s=nan", r"end_time_s = nan: must be a finite number; allowed > 0"),
         ("chemistry.k_diss=-0.1", r"k_diss = -0.1 .*>= 0"),
         ("numerics.diffusion_solver=cholesky", r"one of 'lu', 'amg'"),
         ("planar_front.width_cells=2.5", r"expected an integer"),

@@ -1,12 +1,15 @@
 """Measured indentation data: a CSV of (pressure, rate) points, validated before any compute.
 
 Columns (header required): ``pressure_pa`` [Pa] and ``rate_m_per_s`` [m/s]; other columns are
-ignored. Every value must be a finite number > 0.
+ignored. Every value must be a finite number > 0; at least :data:`MIN_POINTS` rows at
+:data:`MIN_PRESSURES` distinct pressures. Pressures all below :data:`PA_FLOOR` are taken for
+MPa (or bar) given where pascals are expected and refused.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +21,13 @@ from pfdem.config import ConfigError
 
 PRESSURE_COLUMN = "pressure_pa"
 RATE_COLUMN = "rate_m_per_s"
+MIN_POINTS = 3
+"""Fewest data points: the power fit y = aP^b has two parameters and the envelopes a third."""
+MIN_PRESSURES = 2
+"""Fewest distinct pressures: a slope b needs two."""
+PA_FLOOR = 1e4
+"""If every pressure is below 10 kPa the column is in MPa (or bar), not Pa: pressure
+solution experiments load grains at MPa to GPa."""
 
 
 @dataclass(frozen=True)
@@ -32,9 +42,24 @@ class RateData:
 def read_rate_csv(path: str | Path) -> RateData:
     """Read and validate a measured-rate CSV (clear errors name the row and the column)."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"calibration data {path} is a folder, not a CSV file")
     if not path.is_file():
         raise ConfigError(f"calibration data {path} does not exist")
-    with path.open(newline="") as fh:
+    try:
+        content = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"calibration data {path} cannot be read: {exc.strerror}") from None
+    try:
+        text = content.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte {exc.start}); the data must be a CSV text file with "
+            f"columns {PRESSURE_COLUMN}, {RATE_COLUMN}"
+        ) from None
+    if "\x00" in text:
+        raise ConfigError(f"{path}: binary data (NUL bytes); the data must be a CSV text file")
+    with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         columns = reader.fieldnames or []
         missing = [c for c in (PRESSURE_COLUMN, RATE_COLUMN) if c not in columns]
@@ -63,6 +88,20 @@ def read_rate_csv(path: str | Path) -> RateData:
                 values.append(value)
             pressures.append(values[0])
             rates.append(values[1])
-    if len(pressures) < 3:
-        raise ConfigError(f"{path}: need at least 3 data points to fit, got {len(pressures)}")
+    if len(pressures) < MIN_POINTS:
+        raise ConfigError(
+            f"{path}: {len(pressures)} data point(s); need at least {MIN_POINTS} to fit"
+        )
+    distinct = sorted(set(pressures))
+    if len(distinct) < MIN_PRESSURES:
+        raise ConfigError(
+            f"{path}: every point is at {PRESSURE_COLUMN} = {distinct[0]:g}; need at least "
+            f"{MIN_PRESSURES} distinct pressures to fit the pressure dependence"
+        )
+    if max(pressures) < PA_FLOOR:
+        raise ConfigError(
+            f"{path}: {PRESSURE_COLUMN} spans {min(pressures):g} .. {max(pressures):g}: these "
+            f"look like MPa, not Pa (allowed: pascals, at least one >= {PA_FLOOR:g} Pa); if "
+            f"they are MPa write {min(pressures) * 1e6:g} .. {max(pressures) * 1e6:g}"
+        )
     return RateData(np.array(pressures), np.array(rates), str(path))

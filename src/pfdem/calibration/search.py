@@ -17,8 +17,9 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,7 +29,18 @@ from pfdem.calibration.envelopes import EnvelopedFit, fit_data
 from pfdem.config import Config, ConfigError, load_config
 from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
 log = logging.getLogger(__name__)
+
+BASE_CONFIG = "base_indentation.toml"
+"""The default base config, shipped in this package (same run as examples/indentation.toml)."""
+
+
+def default_base_config() -> Path:
+    """Path of the packaged base config (independent of the current directory)."""
+    return Path(str(resources.files("pfdem.calibration").joinpath(BASE_CONFIG)))
 
 
 @dataclass
@@ -51,6 +63,7 @@ class CalibrationResult:
     target_fit: str
     fits: dict[str, EnvelopedFit]
     pressures_pa: list[float]
+    tolerance: float
     points: list[SimulatedPoint] = field(default_factory=list)
 
     def final_points(self) -> list[SimulatedPoint]:
@@ -60,6 +73,35 @@ class CalibrationResult:
             if p.kappa_w_m3_per_s == self.kappa_w_m3_per_s and p.k_diss == self.k_diss
         ]
 
+    def model_rate(self, pressure_pa: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Simulated rate at the final κ_c·w, k_diss, interpolated in log-log between the
+        simulated pressures (a power law; the nearest segment's beyond them) [m/s]."""
+        final = sorted(self.final_points(), key=lambda p: p.pressure_pa)
+        lp = np.log([p.pressure_pa for p in final])
+        ly = np.log([p.rate_m_per_s for p in final])
+        x = np.log(np.asarray(pressure_pa, dtype=float))
+        if lp.size == 1:
+            return np.full(x.shape, math.exp(ly[0]))
+        slope_lo = (ly[1] - ly[0]) / (lp[1] - lp[0])
+        slope_hi = (ly[-1] - ly[-2]) / (lp[-1] - lp[-2])
+        inside = np.interp(x, lp, ly)
+        below = ly[0] + slope_lo * (x - lp[0])
+        above = ly[-1] + slope_hi * (x - lp[-1])
+        return np.exp(np.where(x < lp[0], below, np.where(x > lp[-1], above, inside)))
+
+    def data_misses(self, data: RateData) -> list[dict[str, float]]:
+        """How far the calibrated model misses each measured point: ln(model / measured)."""
+        model = self.model_rate(data.pressure_pa)
+        return [
+            {
+                "pressure_pa": float(p),
+                "measured_rate_m_per_s": float(y),
+                "model_rate_m_per_s": float(m),
+                "log_ratio_model_to_measured": float(math.log(m / y)),
+            }
+            for p, y, m in zip(data.pressure_pa, data.rate_m_per_s, model, strict=True)
+        ]
+
     def to_dict(self) -> dict[str, Any]:
         final = self.final_points()
         return {
@@ -67,6 +109,7 @@ class CalibrationResult:
             "k_diss": self.k_diss,
             "misfit_mean_log_ratio": self.misfit,
             "converged": self.converged,
+            "tolerance": self.tolerance,
             "iterations": self.iterations,
             "target_fit": self.target_fit,
             "sat_film_min": min(p.sat_film_mean for p in final) if final else None,
@@ -126,7 +169,8 @@ class Calibrator:
             str(result.out_dir),
         )
         log.info(
-            "κw=%.3e k_diss=%.3g P=%.3g MPa: rate %.3e m/s, sat_film %.2f",
+            "run %d: κw=%.3e k_diss=%.3g P=%.3g MPa: rate %.3e m/s, sat_film %.2f",
+            len(self.points) + 1,
             kappa_w,
             k_diss,
             pressure / 1e6,
@@ -150,6 +194,12 @@ def calibrate(
     max_k_doublings: int = 4,
 ) -> CalibrationResult:
     """Calibrate κ_c·w (and k_diss by sat_film ≥ 80 %) against ``data``; see module doc."""
+    if not (math.isfinite(tolerance) and 0.0 < tolerance <= 1.0):
+        raise ConfigError(
+            f"tolerance = {tolerance!r}: allowed 0 < tolerance <= 1 (|mean ln(simulated/fit)|)"
+        )
+    if not 1 <= n_pressures <= 20:
+        raise ConfigError(f"n_pressures = {n_pressures!r}: allowed 1 .. 20 pressures")
     fits = fit_data(data)
     if target_fit not in fits:
         raise ConfigError(f"target_fit = {target_fit!r}: allowed one of {', '.join(fits)}")
@@ -174,12 +224,14 @@ def calibrate(
         x = math.log(kappa_w)
         g, pts = misfit(kappa_w, k_diss)
         iterations += 1
+        log.info("iteration %d: misfit %+.4f (tolerance %g)", iterations, g, tolerance)
         x_prev, g_prev = x, g
         x = x - g  # Newton step with slope 1 (ẏ ∝ κ_c·w)
         while abs(g) > tolerance and iterations < max_iterations:
             kappa_w = math.exp(x)
             g, pts = misfit(kappa_w, k_diss)
             iterations += 1
+            log.info("iteration %d: misfit %+.4f (tolerance %g)", iterations, g, tolerance)
             slope = (g - g_prev) / (x - x_prev) if x != x_prev else 1.0
             if not 0.2 < slope < 5.0:
                 slope = 1.0
@@ -199,6 +251,7 @@ def calibrate(
         target_fit=target_fit,
         fits=fits,
         pressures_pa=pressures,
+        tolerance=tolerance,
         points=sim.points,
     )
 

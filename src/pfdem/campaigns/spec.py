@@ -43,11 +43,12 @@ import itertools
 import json
 import math
 import re
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from pfdem.config import ConfigError, read_toml
 
 MODES = ("one_at_a_time", "grid")
 FIT_MODELS = ("proportional", "linear", "power")  # as pfdem.analysis.fits.FIT_MODELS
@@ -202,12 +203,15 @@ def load_campaign(path: str | Path) -> CampaignSpec:
     path = Path(path)
     if not path.is_file():
         raise CampaignError(f"campaign file {path} does not exist")
+    return campaign_from_mapping(_read_toml(path), root=path.parent, source=path)
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file; unreadable, binary or malformed files are a CampaignError."""
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"{path}: not valid TOML: {exc}") from None
-    return campaign_from_mapping(data, root=path.parent, source=path)
+        return read_toml(path)
+    except ConfigError as exc:
+        raise CampaignError(str(exc)) from None
 
 
 def campaign_from_mapping(
@@ -224,6 +228,11 @@ def campaign_from_mapping(
             f"unknown table(s) {', '.join('[' + u + ']' for u in unknown)}; "
             f"valid: {', '.join(sorted(valid_tables))}"
         )
+    for table in valid_tables & set(data):
+        if not isinstance(data[table], Mapping):
+            raise CampaignError(
+                f"{table} = {data[table]!r}: must be a table [{table}] of keys, not a value"
+            )
     camp = dict(data.get("campaign", {}))
     valid_keys = {"name", "base", "mode", "quantity", "overrides"}
     extra = sorted(set(camp) - valid_keys)
@@ -251,11 +260,7 @@ def campaign_from_mapping(
             base_path = (root or Path.cwd()) / base_path
         if not base_path.is_file():
             raise CampaignError(f"campaign.base: config file {base_path} does not exist")
-        with base_path.open("rb") as fh:
-            try:
-                base = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as exc:
-                raise CampaignError(f"{base_path}: not valid TOML: {exc}") from None
+        base = _read_toml(base_path)
 
     overrides = camp.get("overrides", [])
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):

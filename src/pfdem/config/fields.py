@@ -66,53 +66,59 @@ def _resolved_type(cls: type, name: str) -> Any:
     return hints[name]
 
 
-def _convert(value: Any, target: Any, key: str) -> Any:
-    """Convert a TOML/override value to the declared field type."""
+INT_LIMIT = 2**63 - 1
+"""Integers beyond a 64-bit signed integer are refused (numpy and checkpoints hold int64)."""
+
+
+def _convert(value: Any, target: Any, key: str, meta: Mapping[str, Any] | None = None) -> Any:
+    """Convert a TOML/override value to the declared field type.
+
+    Strings are not numbers: ``end_time_s = "1e5"`` is refused, not parsed, so that a quoted
+    value in a file is never taken for something else than what was written.
+    """
+    allowed = f"; allowed {_range_text(meta)}" if meta is not None else ""
     origin = typing.get_origin(target)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(target) if a is not type(None)]
         if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
             return None
-        return _convert(value, args[0], key)
+        return _convert(value, args[0], key, meta)
     if origin is tuple:
         if not isinstance(value, list | tuple):
-            raise ConfigError(f"{key}: expected a list, got {value!r}")
+            raise ConfigError(f"{key} = {value!r}: expected a list{allowed}")
         (item_type, *_rest) = typing.get_args(target)
-        return tuple(_convert(v, item_type, key) for v in value)
+        return tuple(_convert(v, item_type, key, meta) for v in value)
     if target is bool:
         if isinstance(value, bool):
             return value
-        if isinstance(value, str) and value.lower() in ("true", "false"):
-            return value.lower() == "true"
-        raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        raise ConfigError(f"{key} = {value!r}: expected true or false (unquoted)")
     if target is int:
-        if isinstance(value, bool):
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
-        if isinstance(value, int):
-            return value
         if isinstance(value, float) and value.is_integer():
-            return int(value)
-        if isinstance(value, str):
-            try:
-                return int(value)
-            except ValueError:
-                pass
-        raise ConfigError(f"{key}: expected an integer, got {value!r}")
+            value = int(value)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} = {value!r}: expected an integer{_unquoted(value)}{allowed}")
+        if abs(value) > INT_LIMIT:
+            raise ConfigError(
+                f"{key} = {value!r} is beyond the 64-bit integer range (|n| <= 2^63 - 1){allowed}"
+            )
+        return value
     if target is float:
-        if isinstance(value, bool):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
-        try:
-            converted = float(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{key}: expected a number, got {value!r}") from None
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{key} = {value!r}: expected a number{_unquoted(value)}{allowed}")
+        converted = float(value)
         if not math.isfinite(converted):
-            raise ConfigError(f"{key}: must be a finite number, got {value!r}")
+            raise ConfigError(f"{key} = {value!r}: must be a finite number{allowed}")
         return converted
     if target is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{key}: expected a string, got {value!r}")
+            choices = f"; allowed {_range_text(meta)}" if meta and meta.get("choices") else ""
+            raise ConfigError(f"{key} = {value!r}: expected a string{choices}")
         return value
     raise TypeError(f"unsupported config field type {target!r} for {key}")
+
+
+def _unquoted(value: Any) -> str:
+    return ", not a string (remove the quotes)" if isinstance(value, str) else ""
 
 
 def _check_range(value: Any, meta: Mapping[str, Any], key: str) -> None:
@@ -152,7 +158,7 @@ class Section:
         for name, f in fields.items():
             key = f"{cls.section_name}.{name}"
             if name in data:
-                value = _convert(data[name], _resolved_type(cls, name), key)
+                value = _convert(data[name], _resolved_type(cls, name), key, f.metadata)
             elif f.default is not dataclasses.MISSING:
                 value = f.default
             else:

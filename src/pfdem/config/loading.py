@@ -124,12 +124,27 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         raise ConfigError(f"override {text!r} must look like section.key=value")
     path, raw = text.split("=", 1)
     section, key = path.strip().split(".", 1)
+    if not section or not key.strip():
+        raise ConfigError(f"override {text!r} must look like section.key=value")
     raw = raw.strip()
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
-        value = raw
-    return section, key, value
+        value = _number_or_text(raw)
+    return section, key.strip(), value
+
+
+def _number_or_text(raw: str) -> Any:
+    """A command-line value that is not TOML: a number written loosely (``.5``, ``5.``,
+    ``1e5``), else the text itself (``--set numerics.diffusion_solver=amg``)."""
+    try:
+        return int(raw)
+    except ValueError:
+        pass
+    try:
+        return float(raw)
+    except ValueError:
+        return raw
 
 
 def override_items(overrides: Iterable[str] | Mapping[str, Any]) -> list[tuple[str, str, Any]]:

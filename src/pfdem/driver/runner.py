@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from pfdem.config import Config, load_config
+from pfdem.driver.preflight import check_config, check_steps
 from pfdem.driver.result import RunResult
 from pfdem.driver.resume_checks import (
     apply_resume_overrides,
@@ -163,9 +164,11 @@ def run_scenario(
                     "only once the new run has been set up"
                 )
             folder.remove_orphan_tmp_files()
+            warnings = check_config(config)
             t0 = time.perf_counter()
             scenario = build_scenario(config)
             log.info("built %s in %.2f s", config.run.scenario, time.perf_counter() - t0)
+            check_steps(config, scenario)
         except BaseException:
             if created:
                 lock.release()
@@ -173,6 +176,8 @@ def run_scenario(
             raise
         meta = base_meta(command, config.run.seed, config.run.scenario)
         meta["config_digest"] = config.digest()
+        if warnings:
+            meta["warnings"] = warnings
         return _start_fresh(config, folder, scenario, meta, progress)
     finally:
         lock.release()
@@ -211,7 +216,9 @@ def resume_run(
         if not folder.has_checkpoint():
             config, changes = apply_resume_overrides(stored, overrides)
             log.warning("%s has no checkpoint yet: restarting it from %s", path, CONFIG_FILE)
+            check_config(config)
             scenario = build_scenario(config)
+            check_steps(config, scenario)
             meta = _previous_meta(folder)
             meta.update(status="running", restarted=now_iso(), config_digest=config.digest())
             meta.pop("finished", None)
@@ -230,6 +237,7 @@ def resume_run(
             log.warning("the checkpoint in %s predates config records: unchecked", path)
         edited = check_against_checkpoint(stored, record)
         config, changes = apply_resume_overrides(stored, overrides)
+        check_config(config)
         scenario = build_scenario(config)
         sim = _simulation(config, scenario, folder, progress)
         sim.load_state_dict(state)
@@ -238,6 +246,7 @@ def resume_run(
                 f"run.end_time_s = {config.run.end_time_s!r} is before the checkpoint's time "
                 f"{scenario.time_s:.6g} s: the end time may only be moved later"
             )
+        check_steps(config, scenario, done_steps=scenario.model.steps)
         meta = _previous_meta(folder)
         _log_changes(meta, edited, scenario.time_s, f"{CONFIG_FILE} edited")
         _log_changes(meta, changes, scenario.time_s, "--resume --set")

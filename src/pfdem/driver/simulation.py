@@ -143,21 +143,36 @@ class Simulation:
 
     # -- checks -----------------------------------------------------------------------------
     def check_state(self) -> None:
+        """Raise :class:`SimulationDivergedError` with advice that fits the cause."""
         model = self.scenario.model
-        eta_ok = bool(np.isfinite(model.eta).all())
-        c_ok = bool(np.isfinite(model.c).all())
-        if not (eta_ok and c_ok):
+        where = (
+            f"at t = {self.scenario.time_s:.6g} s (step {model.steps}); the last good "
+            f"checkpoint is kept in {self.folder.path}"
+        )
+        a_s = model.solid_activity
+        if not np.isfinite(a_s).all():
             raise SimulationDivergedError(
-                f"non-finite {'eta' if not eta_ok else 'c'} at t = {self.scenario.time_s:.6g} s "
-                f"(step {model.steps}); the last good checkpoint is kept in {self.folder.path}"
+                f"the solid activity a_s = exp(P V_m/(R T)) overflowed {where}: the contact "
+                "pressure P is too high for the model (lower the load, or check "
+                "chemistry.molar_volume_m3_per_mol and temperature_k)"
+            )
+        eta_ok = bool(np.isfinite(model.eta).all())
+        if not eta_ok:
+            raise SimulationDivergedError(
+                f"non-finite eta {where}: the explicit step is unstable; lower "
+                "numerics.stability_safety or set numerics.dt_max_s"
+            )
+        if not np.isfinite(model.c).all():
+            raise SimulationDivergedError(
+                f"non-finite c {where}: the solute solve failed; check the diffusivities "
+                "or try numerics.diffusion_solver = 'lu'"
             )
         lo, hi = float(model.eta.min()), float(model.eta.max())
         if lo < ETA_BOUNDS[0] or hi > ETA_BOUNDS[1]:
             raise SimulationDivergedError(
-                f"eta left [{ETA_BOUNDS[0]}, {ETA_BOUNDS[1]}] (min {lo:.3g}, max {hi:.3g}) at "
-                f"t = {self.scenario.time_s:.6g} s (step {model.steps}): the step is unstable; "
-                f"lower numerics.stability_safety or numerics.dt_max_s. The last good checkpoint "
-                f"is kept in {self.folder.path}"
+                f"eta left [{ETA_BOUNDS[0]}, {ETA_BOUNDS[1]}] (min {lo:.3g}, max {hi:.3g}) "
+                f"{where}: the step is unstable; lower numerics.stability_safety or "
+                "numerics.dt_max_s"
             )
 
     # -- loop -------------------------------------------------------------------------------

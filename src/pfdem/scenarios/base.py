@@ -32,6 +32,12 @@ class Scenario(ABC):
     def __init__(self, config: Config) -> None:
         self.config = config
 
+    @classmethod
+    def grid_cells(cls, config: Config) -> int | None:
+        """Cells of the grid ``config`` would build, computed without allocating anything
+        (for the memory estimate checked before a run starts); None if not known."""
+        return None
+
     # -- hooks ------------------------------------------------------------------------------
     def before_step(self, dt: float) -> None:  # noqa: B027 - optional hook
         """Called before each step of internal length ``dt`` (update maps, evacuate ...)."""

@@ -66,6 +66,11 @@ class PlanarFront(Scenario):
     name = "planar_front"
     section = PlanarFrontSection
 
+    @classmethod
+    def grid_cells(cls, config: Config) -> int:
+        s: PlanarFrontSection = config.scenario  # type: ignore[assignment]
+        return s.length_cells * s.width_cells
+
     def __init__(self, config: Config) -> None:
         super().__init__(config)
         s: PlanarFrontSection = config.scenario  # type: ignore[assignment]

@@ -79,3 +79,13 @@ def test_recovers_known_kappa_w_from_model_data(examples_dir, tmp_path):
     report = result.to_dict()
     assert report["diffusion_limited"] and report["sat_film_min"] >= 0.8
     json.dumps(report)  # serialisable
+
+
+def test_default_base_config_is_packaged_and_matches_the_example(
+    examples_dir, tmp_path, monkeypatch
+):
+    from pfdem.calibration.search import default_base_config
+
+    monkeypatch.chdir(tmp_path)  # not the repository: the default must not depend on cwd
+    packaged = load_config(default_base_config())
+    assert packaged.to_mapping() == load_config(examples_dir / "indentation.toml").to_mapping()

@@ -59,12 +59,10 @@ class Indentation(Scenario):
     name = "indentation"
     section = IndentationSection
 
-    def __init__(self, config: Config) -> None:
-        super().__init__(config)
-        s: IndentationSection = config.scenario  # type: ignore[assignment]
-        self.s = s
-        dx = s.cell_size_m
-        self.cells = IndentationCells(
+    @staticmethod
+    def cells_of(s: IndentationSection) -> IndentationCells:
+        """The zone sizes in whole cells."""
+        return IndentationCells(
             radius=s.cells(s.indenter_diameter_m / 2),
             tube=s.cells(s.tube_width_m),
             film=s.cells(s.film_width_m),
@@ -72,6 +70,18 @@ class Indentation(Scenario):
             material=s.cells(s.material_thickness_m),
             indenter_height=s.cells(s.indenter_height_m),
         )
+
+    @classmethod
+    def grid_cells(cls, config: Config) -> int:
+        shape = cls.cells_of(config.scenario).shape  # type: ignore[arg-type]
+        return shape[0] * shape[1]
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        s: IndentationSection = config.scenario  # type: ignore[assignment]
+        self.s = s
+        dx = s.cell_size_m
+        self.cells = self.cells_of(s)
         geometry = "axisymmetric" if s.geometry == "axisymmetric" else "cartesian"
         self.grid = Grid(self.cells.shape, 1.0, geometry)  # type: ignore[arg-type]
         self.scaling = scaling_for(config, dx)
