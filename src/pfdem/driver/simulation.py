@@ -148,6 +148,8 @@ class Simulation:
         where = (
             f"at t = {self.scenario.time_s:.6g} s (step {model.steps}); the last good "
             f"checkpoint is kept in {self.folder.path}"
+            if model.steps
+            else "in the initial state, before the first step"
         )
         a_s = model.solid_activity
         if not np.isfinite(a_s).all():
@@ -184,6 +186,7 @@ class Simulation:
             self.record_row()
             self.write_snapshot()
             self.write_checkpoint()
+        self.check_state()
         bar = Progress(
             self.scenario.scaling.time_to_si(self.end_time),
             self.scenario.time_s,
@@ -203,12 +206,20 @@ class Simulation:
                 if early:
                     reason = early
                     break
-                dt = model.suggest_dt()
-                if dt >= remaining * (1.0 - 1e-9):
-                    dt = remaining
-                self.scenario.before_step(dt)
-                model.step(dt)
-                self.scenario.after_step()
+                try:
+                    dt = model.suggest_dt()
+                    if dt >= remaining * (1.0 - 1e-9):
+                        dt = remaining
+                    self.scenario.before_step(dt)
+                    model.step(dt)
+                    self.scenario.after_step()
+                except ArithmeticError as exc:  # inf/NaN reached the step control
+                    self.check_state()
+                    raise SimulationDivergedError(
+                        f"{type(exc).__name__} in step {model.steps + 1} at t = "
+                        f"{self.scenario.time_s:.6g} s: {exc}; the last good checkpoint is "
+                        f"kept in {self.folder.path}"
+                    ) from exc
                 self.check_state()
                 t = model.time
                 if self.series.due(t):
