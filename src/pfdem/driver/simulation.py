@@ -83,6 +83,7 @@ class Simulation:
         self.run_config = run_config
         """Stored in each checkpoint (``run_config``) so that a resume can check config.toml."""
         self.last_checkpoint_time_s: float | None = None
+        self.last_snapshot_time_s: float | None = None
         self._t_start = time.perf_counter()
 
     # -- outputs ----------------------------------------------------------------------------
@@ -107,6 +108,7 @@ class Simulation:
             self.vtk,
         )
         self.snapshot_index += 1
+        self.last_snapshot_time_s = self.scenario.time_s
 
     def state_dict(self) -> dict[str, Any]:
         state = self.scenario.state_dict()
@@ -236,7 +238,9 @@ class Simulation:
             bar.close()
         if not self.rows or not math.isclose(self.rows[-1]["time_s"], self.scenario.time_s):
             self.record_row()
-        self.write_snapshot()
+        last = self.last_snapshot_time_s
+        if last is None or not math.isclose(last, self.scenario.time_s):
+            self.write_snapshot()  # the final state, unless the schedule just wrote it
         self.write_checkpoint()
         self.stop_reason = reason
         log.info(

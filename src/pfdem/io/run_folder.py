@@ -4,7 +4,8 @@
     meta.json        version, git hash, command, seed, host, start/end, status
     summary.json     scalar results in SI, keys carry units (``rate_m_per_s``)
     series.csv       time series, one row per output time, SI column names with units
-    fields/          netCDF snapshots (``snapshot_0000.nc`` ...) and VTK image data (.vti)
+    fields/          netCDF snapshots (``snapshot_0000.nc`` ..., CF time coordinate ``time``),
+                     VTK image data (.vti) and their ParaView index ``snapshots.pvd``
     checkpoint.npz   last checkpoint (state of the model and of the driver)
     figures/         the scenario's figures, drawn from the files above
 
@@ -23,6 +24,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
+from xml.etree import ElementTree
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +45,13 @@ SERIES_FILE = "series.csv"
 CHECKPOINT_FILE = "checkpoint.npz"
 FIELDS_DIR = "fields"
 FIGURES_DIR = "figures"
+PVD_FILE = "snapshots.pvd"
+"""ParaView collection of the VTK snapshots with their simulated times (in ``fields/``)."""
+TIME_COORD = "time"
+"""The snapshots' CF time coordinate (length 1, seconds): ``xr.open_mfdataset(paths,
+data_vars="all")`` concatenates a run's snapshots along it."""
+FINISHED = ("completed", "max_steps_reached")
+"""Statuses of a run that reached its end; any other status means partial results."""
 RUN_FILES = (CONFIG_FILE, META_FILE, SUMMARY_FILE, SERIES_FILE, CHECKPOINT_FILE)
 """Files of a run, beside the ``fields/`` and ``figures/`` folders."""
 
@@ -144,7 +153,15 @@ class RunFolder:
         write_json(self.path / SUMMARY_FILE, dict(summary))
 
     def read_summary(self) -> dict[str, Any]:
+        """summary.json; for a run that has none yet (running, interrupted, killed) a stand-in
+        ``{"status": <meta.json's status>}`` without results."""
+        if not (self.path / SUMMARY_FILE).exists() and (self.path / META_FILE).exists():
+            return {"status": self.read_meta().get("status", "unknown")}
         return json.loads((self.path / SUMMARY_FILE).read_text())
+
+    def is_finished(self) -> bool:
+        """The run reached its end (``completed`` or ``max_steps_reached``)."""
+        return self.read_summary().get("status") in FINISHED
 
     # -- series -----------------------------------------------------------------------------
     def write_series(self, rows: Sequence[Mapping[str, float]]) -> None:
@@ -195,8 +212,25 @@ class RunFolder:
             name: xr.Variable((name,), values, attrs={"units": "m" if name.endswith("_m") else "1"})
             for name, values in coords.items()
         }
+        coord_vars[TIME_COORD] = xr.Variable(
+            (TIME_COORD,),
+            np.array([float(time_s)]),
+            attrs={
+                "units": "s",
+                "standard_name": "time",
+                "axis": "T",
+                "long_name": "simulated time since the start of the run",
+            },
+        )
         dataset = xr.Dataset(data_vars, coords=coord_vars)
-        dataset.attrs.update({"time_s": float(time_s), "snapshot": int(index), **dict(attrs)})
+        dataset.attrs.update(
+            {
+                "Conventions": "CF-1.8",
+                "time_s": float(time_s),
+                "snapshot": int(index),
+                **dict(attrs),
+            }
+        )
         with atomic_path(self.snapshot_path(index)) as tmp:
             dataset.to_netcdf(tmp, engine="netcdf4")
         if vtk:
@@ -224,8 +258,8 @@ class RunFolder:
                     cell_data[f"{name}_{j}"] = _as_3d(spec.values[j])
             else:
                 cell_data[name] = _as_3d(spec.values)
-        target = self.snapshot_path(index, "")
-        with atomic_path(target.with_suffix(".vti")) as tmp:
+        target = self.snapshot_path(index, ".vti")
+        with atomic_path(target) as tmp:
             written = imageToVTK(
                 str(tmp),
                 origin=tuple(origin),
@@ -233,6 +267,32 @@ class RunFolder:
                 cellData=cell_data,
             )
             Path(written).replace(tmp)
+        self._update_pvd(index, time_s, target.name)
+
+    def _update_pvd(self, index: int, time_s: float, name: str) -> None:
+        """Keep ``fields/snapshots.pvd`` (ParaView's time-series index) in step: entries of
+        snapshots ``< index`` are kept (a resumed run rewrites the later ones)."""
+        entries: list[tuple[float, str]] = []
+        pvd = self.path / FIELDS_DIR / PVD_FILE
+        if pvd.is_file():
+            try:
+                root = ElementTree.parse(pvd).getroot()
+                for item in root.iter("DataSet"):
+                    file = item.get("file", "")
+                    if file != name and file < name:
+                        entries.append((float(item.get("timestep", "nan")), file))
+            except (ElementTree.ParseError, ValueError):
+                entries = []
+        entries.append((float(time_s), name))
+        lines = [
+            '<?xml version="1.0"?>',
+            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+            "  <Collection>",
+            *(f'    <DataSet timestep="{t!r}" part="0" file="{f}"/>' for t, f in entries),
+            "  </Collection>",
+            "</VTKFile>",
+        ]
+        write_text(pvd, "\n".join(lines) + "\n")
 
     # -- checkpoints ------------------------------------------------------------------------
     def write_checkpoint(self, state: Mapping[str, Any]) -> None:

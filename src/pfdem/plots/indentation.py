@@ -2,7 +2,11 @@
 
 - ``displacement.png``: indenter displacement vs time with the fitted steady rate;
 - ``saturation.png``: mean film and well saturations vs time, with the regime bands;
-- ``fields.png``: final maps of η, c, a_s and κ_c (log scale) in the (r, z) plane.
+- ``fields.png``: final maps of η, c (in the fluid only: masked in the solid, η > ½, and in
+  the indenter, κ_c = 0), a_s and κ_c (log scale; blank where κ_c = 0, i.e. no solute
+  transport) in the (r, z) plane.
+
+A partial run (no steady rate or means in its summary yet) is drawn without them.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import xarray as xr
 
 from pfdem.io.run_folder import FIGURES_DIR, RunFolder
 from pfdem.plots.style import new_figure, save
+from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 
 DAY = 86400.0
 
@@ -26,22 +31,27 @@ def _displacement(folder: RunFolder, out: Path) -> Path:
     ax = axes[0][0]
     t = series["time_s"] / DAY
     ax.plot(t, series["displacement_m"] * 1e6, "-", lw=1.5, label="simulated")
-    rate = summary["rate_m_per_s"]
-    t0 = summary["rate_steady_from_s"]
-    k0 = int(np.searchsorted(series["time_s"], t0))
-    y0 = series["displacement_m"][k0]
-    tt = series["time_s"][k0:]
-    ax.plot(
-        tt / DAY,
-        (y0 + rate * (tt - tt[0])) * 1e6,
-        "k--",
-        label=f"steady rate {rate * DAY * 1e6:.3g} µm/day",
-    )
-    ax.axvline(t0 / DAY, color="0.6", lw=0.8, ls=":")
+    rate, t0 = summary.get("rate_m_per_s"), summary.get("rate_steady_from_s")
+    if rate is not None and t0 is not None:
+        k0 = min(int(np.searchsorted(series["time_s"], t0)), t.size - 1)
+        y0 = series["displacement_m"][k0]
+        tt = series["time_s"][k0:]
+        ax.plot(
+            tt / DAY,
+            (y0 + rate * (tt - tt[0])) * 1e6,
+            "k--",
+            label=f"steady rate {rate * DAY * 1e6:.3g} µm/day",
+        )
+        ax.axvline(t0 / DAY, color="0.6", lw=0.8, ls=":", label="steady from")
     ax.set_xlabel("time [day]")
     ax.set_ylabel("displacement [µm]")
     ax.legend()
     return save(fig, out / "displacement.png")
+
+
+def _mean_label(name: str, summary: dict[str, Any], key: str) -> str:
+    value = summary.get(key)
+    return name if value is None else f"{name} (mean {100 * value:.0f} %)"
 
 
 def _saturation(folder: RunFolder, out: Path) -> Path:
@@ -49,21 +59,31 @@ def _saturation(folder: RunFolder, out: Path) -> Path:
     fig, axes = new_figure()
     ax = axes[0][0]
     t = series["time_s"] / DAY
-    ax.plot(
-        t, 100 * series["sat_film"], label=f"film (mean {100 * summary['sat_film_mean']:.0f} %)"
+    ax.plot(t, 100 * series["sat_film"], label=_mean_label("film", summary, "sat_film_mean"))
+    ax.plot(t, 100 * series["sat_well"], label=_mean_label("well", summary, "sat_well_mean"))
+    ax.axhspan(
+        100 * DIFFUSION_LIMITED,
+        110,
+        color="tab:blue",
+        alpha=0.07,
+        lw=0,
+        label=f"diffusion-limited: film ≥ {100 * DIFFUSION_LIMITED:.0f} %",
     )
-    ax.plot(
-        t, 100 * series["sat_well"], label=f"well (mean {100 * summary['sat_well_mean']:.0f} %)"
+    ax.axhspan(
+        -5,
+        100 * DISSOLUTION_LIMITED,
+        color="tab:orange",
+        alpha=0.07,
+        lw=0,
+        label=f"dissolution-limited: film ≤ {100 * DISSOLUTION_LIMITED:.0f} %",
     )
-    ax.axhspan(80, 110, color="tab:blue", alpha=0.07, lw=0)
-    ax.axhspan(-5, 20, color="tab:orange", alpha=0.07, lw=0)
     ax.set_ylim(-5, 110)
     ax.set_xlabel("time [day]")
     ax.set_ylabel("saturation [%]")
-    ax.set_title(
-        f"regime: {summary['regime']}-limited" if summary["regime"] != "mixed" else "regime: mixed"
-    )
-    ax.legend()
+    regime = summary.get("regime")
+    if regime is not None:
+        ax.set_title(f"regime: {regime}-limited" if regime != "mixed" else "regime: mixed")
+    ax.legend(fontsize=8)
     return save(fig, out / "saturation.png")
 
 
@@ -72,20 +92,33 @@ def _fields(folder: RunFolder, out: Path) -> Path:
         horizontal = "r_m" if "r_m" in ds.coords else "x_m"
         x = ds[horizontal].values * 1e6
         z = ds["z_m"].values * 1e6
-        maps: dict[str, tuple[np.ndarray, dict[str, Any]]] = {
-            "η": (ds["eta"].values[0], {"vmin": 0, "vmax": 1, "cmap": "viridis"}),
-            "c [mol/m³]": (ds["c"].values, {"cmap": "magma"}),
-            "a_s": (ds["a_s"].values, {"cmap": "cividis"}),
-            "κ_c [m²/s]": (
-                np.where(ds["kappa_c"].values > 0, ds["kappa_c"].values, np.nan),
+        eta = ds["eta"].values[0]
+        kappa = ds["kappa_c"].values
+        # (title, colour-bar label, values, pcolormesh options)
+        maps: list[tuple[str, str, np.ndarray, dict[str, Any]]] = [
+            ("phase field", "η", eta, {"vmin": 0, "vmax": 1, "cmap": "viridis"}),
+            (
+                "solute in the fluid (grey: solid η > ½, or indenter)",
+                "c [mol/m³]",
+                np.where((eta > 0.5) | (kappa <= 0), np.nan, ds["c"].values),
+                {"cmap": "magma"},
+            ),
+            ("solid activity", "a_s", ds["a_s"].values, {"cmap": "cividis"}),
+            (
+                "diffusivity (white: κ_c = 0, no transport: solid, indenter)",
+                "κ_c [m²/s]",
+                np.where(kappa > 0, kappa, np.nan),
                 {"cmap": "plasma", "norm": mcolors.LogNorm()},
             ),
-        }
+        ]
         time_s = float(ds.attrs["time_s"])
-    fig, axes = new_figure(2, 2, width=5.0, height=2.4)
-    for ax, (label, (values, kwargs)) in zip(axes.ravel(), maps.items(), strict=True):
+    fig, axes = new_figure(2, 2, width=5.0, height=2.6)
+    for ax, (title, label, values, kwargs) in zip(axes.ravel(), maps, strict=True):
+        if label.startswith("c "):
+            ax.set_facecolor("0.75")  # shows through where the solid is masked
         mesh = ax.pcolormesh(x, z, values.T, shading="nearest", **kwargs)
         fig.colorbar(mesh, ax=ax, label=label)
+        ax.set_title(title, fontsize=9)
         ax.set_xlabel(f"{horizontal[0]} [µm]")
         ax.set_ylabel("z [µm]")
         ax.grid(False)

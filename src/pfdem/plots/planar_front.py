@@ -29,7 +29,7 @@ def draw(run_dir: Path) -> list[Path]:
     ax.legend()
     ax = axes[0][1]
     snapshots = folder.snapshot_paths()
-    for path in (snapshots[0], snapshots[-1]):
+    for path in dict.fromkeys((snapshots[0], snapshots[-1])):
         with xr.open_dataset(path) as ds:
             eta = ds["eta"].values[0].mean(axis=-1)
             ax.plot(ds["x_m"].values * 1e6, eta, label=f"t = {ds.attrs['time_s'] / 3600:.3g} h")
