@@ -341,6 +341,17 @@ HAND_WRITTEN: list[Case] = [
         ],
         ("f.txt", "Not a directory"),
     ),
+    Case(
+        "verify-case",
+        lambda tmp: ["verify", "--case", "bogus"],
+        ("unknown verification case(s) bogus", "valid: tanh_profile"),
+    ),
+    Case("plot-missing", lambda tmp: ["plot", str(tmp / "gone")], ("gone", "is not a folder")),
+    Case(
+        "plot-no-series",
+        lambda tmp: ["plot", str(_file(tmp, "meta.json", '{"scenario": "planar_front"}').parent)],
+        ("series.csv",),
+    ),
     # -- cross-field checks and preflight -----------------------------------------------------
     sets(
         "planar_front",
