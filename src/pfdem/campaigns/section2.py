@@ -95,6 +95,7 @@ def _synthetic_calibration(out: Path) -> dict[str, Any]:
                 "output.figures=false",
                 "output.vtk=false",
             ],
+            force=True,  # regenerated on every reproduction
             progress=False,
         )
         rows.append(f"{pressure},{result.summary['rate_m_per_s']!r}")
