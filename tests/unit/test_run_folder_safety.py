@@ -240,3 +240,23 @@ def test_output_files_get_the_umask_default_permissions(examples_dir, tmp_path):
     assert {p.suffix for p in files} >= {".toml", ".json", ".csv", ".npz", ".nc", ".vti", ".png"}
     modes = {p.relative_to(out).as_posix(): p.stat().st_mode & 0o777 for p in files}
     assert set(modes.values()) == {0o640}, modes
+
+
+def test_finished_run_resumes_only_to_a_later_end_without_duplicate_snapshots(
+    examples_dir, tmp_path, capsys
+):
+    import xarray as xr
+
+    out = tmp_path / "done"
+    pfdem.run(examples_dir / "planar_front.toml", out, SMALL)
+    assert main(["run", "--resume", str(out)]) == 2
+    assert "holds a finished run" in capsys.readouterr().err
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
+    code = main(["run", "--resume", str(out), "--no-progress", "--set", "run.end_time_s=259200"])
+    assert code == 0, capsys.readouterr().err
+    times = []
+    for path in RunFolder(out).snapshot_paths():
+        with xr.open_dataset(path) as ds:
+            times.append(ds.attrs["time_s"])
+    assert np.all(np.diff(times) > 0), times
+    assert times[-1] == pytest.approx(259200.0)

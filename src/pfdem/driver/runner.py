@@ -232,6 +232,7 @@ def resume_run(
                 f"{path}/checkpoint.npz cannot be read ({type(exc).__name__}: {exc}); remove "
                 f"it to restart the run from {CONFIG_FILE}"
             ) from None
+        finished = folder.is_finished()
         record = state.get("run_config")
         if record is None:
             log.warning("the checkpoint in %s predates config records: unchecked", path)
@@ -245,6 +246,13 @@ def resume_run(
             raise RunFolderError(
                 f"run.end_time_s = {config.run.end_time_s!r} is before the checkpoint's time "
                 f"{scenario.time_s:.6g} s: the end time may only be moved later"
+            )
+        extended = {"run.end_time_s", "run.max_steps"} & (set(changes) | set(edited))
+        if finished and not extended:
+            raise RunFolderError(
+                f"{path} holds a finished run (t = {scenario.time_s:.6g} s); to continue it "
+                "give a later end: --resume DIR --set run.end_time_s=LATER (or a larger "
+                "run.max_steps)"
             )
         check_steps(config, scenario, done_steps=scenario.model.steps)
         meta = _previous_meta(folder)

@@ -119,6 +119,7 @@ class Simulation:
             "snapshots_next": self.snapshots.next_time,
             "checkpoints_next": self.checkpoints.next_time,
             "initial_mass": self.initial_mass,
+            "last_snapshot_time_s": self.last_snapshot_time_s,
             "wall_time_s": self.wall_time_before + (time.perf_counter() - self._t_start),
         }
         if self.run_config is not None:
@@ -137,6 +138,7 @@ class Simulation:
         self.initial_mass = float(driver["initial_mass"])
         self.wall_time_before = float(driver["wall_time_s"])
         self.last_checkpoint_time_s = self.scenario.time_s
+        self.last_snapshot_time_s = driver.get("last_snapshot_time_s")
 
     def write_checkpoint(self) -> None:
         self.folder.write_checkpoint(self.state_dict())
