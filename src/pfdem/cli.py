@@ -33,6 +33,11 @@ def _add_run_parser(subparsers: argparse._SubParsersAction) -> None:
             "summary.json, series.csv, fields/ (netCDF + VTK) and figures/. "
             f"Scenarios: {', '.join(scenario_names())}."
         ),
+        epilog=(
+            "Exit status: 0 completed; 2 bad input, refused before computing (config, "
+            "occupied or locked run folder, unusable path, resume mismatch); 3 stopped at "
+            "run.max_steps; 4 the run failed (meta.json and summary.json say why)."
+        ),
     )
     p.add_argument("config", nargs="?", type=Path, help="TOML config file")
     p.add_argument(

@@ -98,3 +98,20 @@ def test_config_reference_doc_is_current(examples_dir):
 
     doc = (examples_dir.parent / "docs" / "config.md").read_text()
     assert doc.strip() == reference_markdown().strip(), "regenerate: python -m pfdem.config"
+
+
+def test_python_m_pfdem_config_prints_the_reference():
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "pfdem.config"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0 and proc.stdout.startswith("# Configuration reference")
+
+
+def test_mapping_overrides_take_values_as_they_are():
+    cfg = load_config(BASE, {"run.end_time_s": 5, "planar_front.tilt": 0.2})
+    assert cfg.run.end_time_s == 5.0 and cfg.scenario.tilt == 0.2  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match="must look like section.key"):
+        load_config(BASE, {"end_time_s": 5})
