@@ -14,6 +14,8 @@ import math
 import os
 from pathlib import Path
 
+import numpy as np
+
 from pfdem.config import Config, ConfigError
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
@@ -89,12 +91,36 @@ def activity_exponent(config: Config, pressure_pa: float) -> float:
     )
 
 
+A_S_MIN_EXCESS = 1e-6
+"""Smallest a_s - 1 accepted under an applied pressure: the film saturation
+(c - c_eq) / ((a_s - 1) c_eq) divides by it."""
+
+
+def _chemistry_values(config: Config) -> str:
+    chem = config.chemistry
+    return (
+        f"chemistry.molar_volume_m3_per_mol = {chem.molar_volume_m3_per_mol!r}, "
+        f"temperature_k = {chem.temperature_k!r}, gas_constant_j_per_mol_k = "
+        f"{chem.gas_constant_j_per_mol_k!r}"
+    )
+
+
 def check_activity(config: Config) -> None:
-    """Refuse an applied pressure whose a_s overflows or exceeds :data:`A_S_MAX`."""
+    """Refuse an applied pressure whose a_s overflows or exceeds :data:`A_S_MAX`, or is so
+    close to 1 that the loaded solubility does not differ from c_eq."""
     pressure = getattr(config.scenario, "pressure_pa", None)
     if pressure is None:
         return
     exponent = activity_exponent(config, float(pressure))
+    if exponent < A_S_MIN_EXCESS:
+        key = f"{config.scenario.section_name}.pressure_pa"
+        raise ConfigError(
+            f"{key} = {pressure!r}: a_s - 1 = exp(P V_m/(R T)) - 1 = {math.expm1(exponent):.3g};"
+            f" allowed >= {A_S_MIN_EXCESS:g} (the film saturation (c - c_eq)/((a_s - 1) c_eq) "
+            f"divides by it), i.e. {key} >= "
+            f"{A_S_MIN_EXCESS / activity_exponent(config, 1.0):.4g} Pa with "
+            f"{_chemistry_values(config)}"
+        )
     if exponent > math.log(A_S_MAX):
         shown = "overflows (inf)" if exponent > 709 else f"= {math.exp(exponent):.3g}"
         key = f"{config.scenario.section_name}.pressure_pa"
@@ -102,8 +128,7 @@ def check_activity(config: Config) -> None:
         raise ConfigError(
             f"{key} = {pressure!r}: the solid activity a_s = exp(P V_m/(R T)) = "
             f"exp({exponent:.4g}) {shown}; allowed a_s <= {A_S_MAX:g}, i.e. {key} <= "
-            f"{limit:.4g} Pa with chemistry.molar_volume_m3_per_mol, temperature_k and "
-            "gas_constant_j_per_mol_k as set (is the pressure in Pa?)"
+            f"{limit:.4g} Pa with {_chemistry_values(config)} (is the pressure in Pa?)"
         )
 
 
@@ -146,13 +171,35 @@ def check_config(config: Config) -> list[str]:
     return warnings
 
 
+DIFFUSION_NUMBER_MAX = 1e12
+"""Largest κ_c' dt (internal units, per cell²) accepted: beyond it the identity in the
+implicit solute matrix I + θ dt K is lost in round-off and the matrix is singular."""
+
+
+def check_diffusion_number(config: Config, scenario: Scenario) -> None:
+    """Refuse diffusivities so large against L Δx² that the solute solve is singular."""
+    model = scenario.model
+    kappa = float(np.max(model.diffusivity)) if model.diffusivity.size else 0.0
+    number = kappa * model.dt_ref
+    if not number <= DIFFUSION_NUMBER_MAX:
+        name = config.scenario.section_name
+        raise ConfigError(
+            f"{name}: the largest solute diffusivity is {number:.3g} cells² per step in "
+            f"internal units (κ_c dt / Δx²); allowed <= {DIFFUSION_NUMBER_MAX:g}, beyond which "
+            "the implicit solute matrix is singular; check phase_field.mobility_per_s = "
+            f"{config.phase_field.mobility_per_s!r}, {name}.cell_size_m and the diffusivities"
+        )
+
+
 def check_steps(config: Config, scenario: Scenario, done_steps: int = 0) -> None:
-    """Refuse a run that needs more than ``run.max_steps`` steps to reach its end time.
+    """Refuse a run that needs more than ``run.max_steps`` steps to reach its end time (and,
+    first, a hopeless diffusion number: :func:`check_diffusion_number`).
 
     The step never exceeds ``model.dt_ref`` (the explicit stability limit times
     ``numerics.stability_safety``, capped by ``numerics.dt_max_s``), so (end - t)/dt_ref is a
     lower bound on the steps left.
     """
+    check_diffusion_number(config, scenario)
     model = scenario.model
     remaining = scenario.scaling.time_to_internal(config.run.end_time_s) - model.time
     needed = math.ceil(max(remaining, 0.0) / model.dt_ref) if model.dt_ref > 0 else math.inf

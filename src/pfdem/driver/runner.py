@@ -16,7 +16,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from pfdem.config import Config, load_config
+from pfdem.config import Config, ConfigError, load_config
 from pfdem.driver.preflight import check_config, check_steps
 from pfdem.driver.result import RunResult
 from pfdem.driver.resume_checks import (
@@ -43,7 +43,24 @@ def default_out_dir(config: Config) -> Path:
 
 
 def build_scenario(config: Config) -> Scenario:
-    return scenario_class(config.run.scenario)(config)
+    """The scenario of ``config``, its arrays allocated and its solver factorised.
+
+    A config that passed validation but cannot be set up numerically (extreme magnitudes that
+    make the internal diffusivity overflow or the solute matrix singular) is a
+    :class:`ConfigError` (bad input), not a crash.
+    """
+    try:
+        return scenario_class(config.run.scenario)(config)
+    except (ValueError, ArithmeticError, RuntimeError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        name = config.scenario.section_name
+        raise ConfigError(
+            f"{name}: the configuration cannot be set up numerically ({type(exc).__name__}: "
+            f"{exc}); check the magnitudes of {name}.cell_size_m, phase_field.mobility_per_s "
+            "and the diffusivities: in internal units κ_c/(L Δx²) must stay finite and "
+            "moderate (the values in config.toml are SI)"
+        ) from exc
 
 
 def _simulation(
