@@ -64,6 +64,7 @@ class Simulation:
         checkpoint_interval: float,
         vtk: bool = True,
         progress: bool = True,
+        run_config: dict[str, Any] | None = None,
     ) -> None:
         self.scenario = scenario
         self.folder = folder
@@ -79,6 +80,11 @@ class Simulation:
         self.initial_mass = scenario.mass()
         self.wall_time_before = 0.0
         self.stop_reason = ""
+        self.run_config = run_config
+        """Stored in each checkpoint (``run_config``) so that a resume can check config.toml."""
+        self.last_checkpoint_time_s: float | None = None
+        self.last_snapshot_time_s: float | None = None
+        self._t_start = time.perf_counter()
 
     # -- outputs ----------------------------------------------------------------------------
     def mass_balance_error(self) -> float:
@@ -102,6 +108,7 @@ class Simulation:
             self.vtk,
         )
         self.snapshot_index += 1
+        self.last_snapshot_time_s = self.scenario.time_s
 
     def state_dict(self) -> dict[str, Any]:
         state = self.scenario.state_dict()
@@ -112,12 +119,16 @@ class Simulation:
             "snapshots_next": self.snapshots.next_time,
             "checkpoints_next": self.checkpoints.next_time,
             "initial_mass": self.initial_mass,
+            "last_snapshot_time_s": self.last_snapshot_time_s,
             "wall_time_s": self.wall_time_before + (time.perf_counter() - self._t_start),
         }
+        if self.run_config is not None:
+            state["run_config"] = self.run_config
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         driver = state.pop("driver")
+        state.pop("run_config", None)
         self.scenario.load_state_dict(state)
         self.rows = [dict(r) for r in driver["rows"]]
         self.snapshot_index = int(driver["snapshot_index"])
@@ -126,28 +137,48 @@ class Simulation:
         self.checkpoints.next_time = float(driver["checkpoints_next"])
         self.initial_mass = float(driver["initial_mass"])
         self.wall_time_before = float(driver["wall_time_s"])
+        self.last_checkpoint_time_s = self.scenario.time_s
+        self.last_snapshot_time_s = driver.get("last_snapshot_time_s")
 
     def write_checkpoint(self) -> None:
         self.folder.write_checkpoint(self.state_dict())
         self.folder.write_series(self.rows)
+        self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
     def check_state(self) -> None:
+        """Raise :class:`SimulationDivergedError` with advice that fits the cause."""
         model = self.scenario.model
-        eta_ok = bool(np.isfinite(model.eta).all())
-        c_ok = bool(np.isfinite(model.c).all())
-        if not (eta_ok and c_ok):
+        where = (
+            f"at t = {self.scenario.time_s:.6g} s (step {model.steps}); the last good "
+            f"checkpoint is kept in {self.folder.path}"
+            if model.steps
+            else "in the initial state, before the first step"
+        )
+        a_s = model.solid_activity
+        if not np.isfinite(a_s).all():
             raise SimulationDivergedError(
-                f"non-finite {'eta' if not eta_ok else 'c'} at t = {self.scenario.time_s:.6g} s "
-                f"(step {model.steps}); the last good checkpoint is kept in {self.folder.path}"
+                f"the solid activity a_s = exp(P V_m/(R T)) overflowed {where}: the contact "
+                "pressure P is too high for the model (lower the load, or check "
+                "chemistry.molar_volume_m3_per_mol and temperature_k)"
+            )
+        eta_ok = bool(np.isfinite(model.eta).all())
+        if not eta_ok:
+            raise SimulationDivergedError(
+                f"non-finite eta {where}: the explicit step is unstable; lower "
+                "numerics.stability_safety or set numerics.dt_max_s"
+            )
+        if not np.isfinite(model.c).all():
+            raise SimulationDivergedError(
+                f"non-finite c {where}: the solute solve failed; check the diffusivities "
+                "or try numerics.diffusion_solver = 'lu'"
             )
         lo, hi = float(model.eta.min()), float(model.eta.max())
         if lo < ETA_BOUNDS[0] or hi > ETA_BOUNDS[1]:
             raise SimulationDivergedError(
-                f"eta left [{ETA_BOUNDS[0]}, {ETA_BOUNDS[1]}] (min {lo:.3g}, max {hi:.3g}) at "
-                f"t = {self.scenario.time_s:.6g} s (step {model.steps}): the step is unstable; "
-                f"lower numerics.stability_safety or numerics.dt_max_s. The last good checkpoint "
-                f"is kept in {self.folder.path}"
+                f"eta left [{ETA_BOUNDS[0]}, {ETA_BOUNDS[1]}] (min {lo:.3g}, max {hi:.3g}) "
+                f"{where}: the step is unstable; lower numerics.stability_safety or "
+                "numerics.dt_max_s"
             )
 
     # -- loop -------------------------------------------------------------------------------
@@ -159,6 +190,7 @@ class Simulation:
             self.record_row()
             self.write_snapshot()
             self.write_checkpoint()
+        self.check_state()
         bar = Progress(
             self.scenario.scaling.time_to_si(self.end_time),
             self.scenario.time_s,
@@ -178,12 +210,20 @@ class Simulation:
                 if early:
                     reason = early
                     break
-                dt = model.suggest_dt()
-                if dt >= remaining * (1.0 - 1e-9):
-                    dt = remaining
-                self.scenario.before_step(dt)
-                model.step(dt)
-                self.scenario.after_step()
+                try:
+                    dt = model.suggest_dt()
+                    if dt >= remaining * (1.0 - 1e-9):
+                        dt = remaining
+                    self.scenario.before_step(dt)
+                    model.step(dt)
+                    self.scenario.after_step()
+                except ArithmeticError as exc:  # inf/NaN reached the step control
+                    self.check_state()
+                    raise SimulationDivergedError(
+                        f"{type(exc).__name__} in step {model.steps + 1} at t = "
+                        f"{self.scenario.time_s:.6g} s: {exc}; the last good checkpoint is "
+                        f"kept in {self.folder.path}"
+                    ) from exc
                 self.check_state()
                 t = model.time
                 if self.series.due(t):
@@ -200,7 +240,9 @@ class Simulation:
             bar.close()
         if not self.rows or not math.isclose(self.rows[-1]["time_s"], self.scenario.time_s):
             self.record_row()
-        self.write_snapshot()
+        last = self.last_snapshot_time_s
+        if last is None or not math.isclose(last, self.scenario.time_s):
+            self.write_snapshot()  # the final state, unless the schedule just wrote it
         self.write_checkpoint()
         self.stop_reason = reason
         log.info(
