@@ -12,9 +12,6 @@ SRC = Path(pfdem.__file__).parent
 
 # The package root's lazy ``pfdem.run`` facade is the one allowed upward import.
 FACADE = "pfdem"
-# campaigns/engine ↔ analyze ↔ figures is being broken on its owner's branch; drop this
-# exemption once that lands.
-PENDING = ("pfdem.campaigns.",)
 
 
 def _module_name(path: Path) -> str:
@@ -89,8 +86,7 @@ def test_cycle_finder_sees_a_cycle() -> None:
 
 
 def test_no_import_cycles() -> None:
-    cycles = [c for c in _cycles(_import_graph()) if not all(m.startswith(PENDING) for m in c)]
-    assert cycles == []
+    assert _cycles(_import_graph()) == []
 
 
 def test_registry_and_result_sit_below_their_users() -> None:
