@@ -9,7 +9,14 @@ with ``V`` the cell volumes, ``K`` the conservative diffusion matrix of
 ``θ = 1`` is backward Euler (L-stable; the default, since the pore/film contrast makes the
 problem very stiff), ``θ = 1/2`` Crank-Nicolson. Because ``1ᵀK = 0`` the scheme conserves
 ``Σ V u`` up to the linear solver's residual: exactly (round-off) for LU; for CG the residual's
-sum is put back on the cells where ``D > 0`` so the balance also holds to round-off.
+sum is put back on the diffusive cells so the balance also holds to round-off.
+
+Only the diffusive cells (those with at least one face of non-zero transmissibility, i.e.
+``D > 0`` on both sides) enter the linear system. Every other cell has a zero row and column in
+``K``, so its exact update is ``u¹ = u⁰ + Δs``: it is applied directly, which changes nothing in
+the solution or the balance but shrinks the system to the pore and film (about a fifth of the
+cells on a packing-like map). Krylov solves run with OpenBLAS capped at one thread
+(:mod:`pfdem.blas_threads`): the vectors are too short to gain from threads.
 
 Factorisations (LU) and hierarchies (AMG) are built once per diffusivity map and time step and
 reused; a small cache keeps the last few step sizes so that an occasional shortened step
@@ -27,6 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from pfdem.blas_threads import limited_blas_threads
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
@@ -53,15 +61,24 @@ class DiffusionSolver(ABC):
         self.theta = theta
         self.volumes = grid.cell_volumes.ravel()
         self._matrix: sp.csr_matrix | None = None
-        self._active: NDArray[np.bool_] | None = None
+        self._active_matrix: sp.csr_matrix | None = None
+        self._active_index: NDArray[np.intp] = np.arange(0)
         self._cache: OrderedDict[float, Any] = OrderedDict()
         self.factorisations = 0
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
         """Assemble ``K`` for a new diffusivity map (drops cached factorisations)."""
-        self._matrix = diffusion_matrix(self.grid, diffusivity)
-        self._active = (diffusivity > 0).ravel()
+        matrix = diffusion_matrix(self.grid, diffusivity)
+        self._matrix = matrix
+        self._active_index = np.flatnonzero(matrix.diagonal() != 0.0)
+        index = self._active_index
+        self._active_matrix = matrix[index][:, index].tocsr()
         self._cache.clear()
+
+    @property
+    def active_cells(self) -> int:
+        """Number of diffusive cells, i.e. the size of the linear system."""
+        return int(self._active_index.size)
 
     @property
     def matrix(self) -> sp.csr_matrix:
@@ -70,7 +87,11 @@ class DiffusionSolver(ABC):
         return self._matrix
 
     def _system(self, dt: float) -> sp.csr_matrix:
-        return (sp.diags(self.volumes) - (self.theta * dt) * self.matrix).tocsr()
+        """``V - θ Δt K`` on the diffusive cells."""
+        if self._active_matrix is None:
+            raise RuntimeError("set_diffusivity must be called before solving")
+        volumes = self.volumes[self._active_index]
+        return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
 
     def _prepared(self, dt: float) -> Any:
         if dt in self._cache:
@@ -90,16 +111,23 @@ class DiffusionSolver(ABC):
         source_increment: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """Advance ``u`` by ``dt``; ``source_increment`` is ``∫ s dt`` over the step per cell."""
-        flat = u.ravel()
-        rhs = self.volumes * flat
-        if self.theta < 1.0:
-            rhs = rhs + (1.0 - self.theta) * dt * (self.matrix @ flat)
+        _ = self.matrix  # raises before the first set_diffusivity
+        updated = np.array(u, dtype=float).ravel()
         if source_increment is not None:
-            rhs = rhs + self.volumes * source_increment.ravel()
-        solution = self._solve(self._prepared(dt), rhs, dt)
-        if not np.all(np.isfinite(solution)):
-            raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
-        return solution.reshape(u.shape)
+            updated += source_increment.ravel()
+        index = self._active_index
+        if index.size:
+            volumes = self.volumes[index]
+            rhs = volumes * updated[index]
+            if self.theta < 1.0:
+                assert self._active_matrix is not None
+                rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
+            with limited_blas_threads(1):
+                solution = self._solve(self._prepared(dt), rhs, dt)
+            if not np.all(np.isfinite(solution)):
+                raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
+            updated[index] = solution
+        return updated.reshape(u.shape)
 
     @abstractmethod
     def _prepare(self, system: sp.csr_matrix) -> Any: ...
@@ -138,17 +166,17 @@ class AMGSolver(DiffusionSolver):
 
     def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
         system, preconditioner = prepared
+        volumes = self.volumes[self._active_index]
         iterations = 0
 
         def count(_: Any) -> None:
             nonlocal iterations
             iterations += 1
 
-        x0 = rhs / self.volumes
         solution, info = spla.cg(
             system,
             rhs,
-            x0=x0,
+            x0=rhs / volumes,
             rtol=self.tolerance,
             atol=0.0,
             M=preconditioner,
@@ -160,12 +188,10 @@ class AMGSolver(DiffusionSolver):
             raise LinearSolverError(
                 f"AMG-CG did not reach rtol={self.tolerance:g} in 500 iterations (info={info})"
             )
-        # Put the residual's mass back (1ᵀ M x = 1ᵀ rhs holds for the exact solution).
-        residual_mass = float(np.sum(rhs) - np.sum(system @ solution))
-        active = self._active if self._active is not None and self._active.any() else None
-        weights = self.volumes if active is None else np.where(active, self.volumes, 0.0)
-        solution = solution + residual_mass / float(np.sum(weights)) * (weights > 0)
-        return np.asarray(solution)
+        # Exact balance: 1ᵀK = 0 on the diffusive block, so the exact solution has
+        # Σ V x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
+        shortfall = float(np.sum(rhs) - np.dot(volumes, solution))
+        return np.asarray(solution + shortfall / float(np.sum(volumes)))
 
 
 def make_diffusion_solver(

@@ -51,3 +51,44 @@ def test_solvers_agree_and_factorise_once():
 def test_unknown_solver():
     with pytest.raises(ValueError, match="valid: lu, amg"):
         make_diffusion_solver("gmres", Grid((4, 4)))
+
+
+@pytest.mark.parametrize("name", sorted(DiffusionSolver.registry))
+@pytest.mark.parametrize("theta", [1.0, 0.5])
+def test_restricted_system_matches_the_full_one(name, theta):
+    """Only diffusive cells are solved for; the rest keep u + source exactly."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from pfdem.operators import diffusion_matrix
+
+    grid = Grid((30, 22), geometry="axisymmetric")
+    rng = np.random.default_rng(3)
+    diffusivity = np.where(rng.random(grid.shape) > 0.6, 50.0, 0.0)
+    diffusivity[:10] = 0.0  # a "grain" block of zero diffusivity
+    u = rng.random(grid.shape)
+    source = rng.normal(size=grid.shape) * 1e-2
+    solver = make_diffusion_solver(name, grid, theta)
+    solver.set_diffusivity(diffusivity)
+    matrix = diffusion_matrix(grid, diffusivity)
+    dt = 0.9
+    volumes = grid.cell_volumes.ravel()
+    full = sp.diags(volumes) - theta * dt * matrix
+    rhs = volumes * (u.ravel() + source.ravel()) + (1 - theta) * dt * (matrix @ u.ravel())
+    expected = spla.spsolve(full.tocsc(), rhs).reshape(grid.shape)
+    got = solver.step(u, dt, source)
+    isolated = np.abs(matrix.diagonal()) == 0
+    assert solver.active_cells == int((~isolated).sum()) < grid.size // 2
+    np.testing.assert_array_equal(got.ravel()[isolated], (u + source).ravel()[isolated])
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_blas_threads_are_limited_and_restored():
+    from pfdem.blas_threads import blas_thread_counts, limited_blas_threads
+
+    before = blas_thread_counts()
+    with limited_blas_threads(1):
+        assert all(n == 1 for n in blas_thread_counts())
+    assert blas_thread_counts() == before
+    with pytest.raises(ValueError, match="n_threads"), limited_blas_threads(0):
+        pass

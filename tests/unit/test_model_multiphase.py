@@ -66,3 +66,41 @@ def test_3d_grain_conserves_and_dissolves_under_load():
         model.step(model.suggest_dt())
     assert abs(model.conserved_mass() - m0) / m0 < 1e-12
     assert model.eta.sum() < solid0 and model.c.max() > 1.0
+
+
+@pytest.mark.parametrize("prescribed", [False, True])
+def test_fused_step_matches_rate_then_update(prescribed):
+    """The one-pass 2D step gives the same η, c and max rate as rate + update + source."""
+    grid = Grid((40, 30), geometry="axisymmetric")
+    kappa = gradient_coefficient(1.0, 6.0)
+    rng = np.random.default_rng(4)
+    eta = _discs(grid.shape, [(12, 10), (28, 20)], 7.0, kappa)
+    c = 1.0 + 0.3 * rng.random(grid.shape)
+    a_s = 1.0 + rng.random(grid.shape)
+    diffusivity = np.where(eta.max(axis=0) > 0.5, 0.0, 30.0)
+    tilt = 0.05 * rng.normal(size=grid.shape) if prescribed else None
+    params = PhaseFieldParameters(1.0, kappa, k_diss=0.2, k_prec=0.1, beta=5.0)
+
+    def build():
+        return PhaseFieldModel(
+            grid,
+            params,
+            eta,
+            c,
+            make_diffusion_solver("lu", grid),
+            diffusivity,
+            solid_activity=a_s,
+            prescribed_tilt=tilt,
+        )
+
+    fused, reference = build(), build()
+    dt = 0.5 * fused.suggest_dt()
+    for _ in range(3):
+        rate = reference.allen_cahn_rate(reference.tilt()).copy()
+        reference.eta += dt * rate
+        source = -params.beta * dt * rate.sum(axis=0)
+        reference.c = reference.diffusion.step(reference.c, dt, source)
+        fused.step(dt)
+        np.testing.assert_allclose(fused.eta, reference.eta, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(fused.c, reference.c, rtol=0, atol=1e-13)
+        assert fused.last_max_rate == pytest.approx(float(np.abs(rate).max()), rel=1e-14)

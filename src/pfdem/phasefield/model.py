@@ -104,6 +104,73 @@ _allen_cahn_rate_2d = numba.njit(parallel=True, cache=True)(_allen_cahn_rate_2d_
 _allen_cahn_rate_2d_serial = numba.njit(cache=True)(_allen_cahn_rate_2d_py)
 
 
+def _fused_step_2d_py(
+    eta: NDArray[np.float64],
+    eta_next: NDArray[np.float64],
+    c: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    prescribed_tilt: NDArray[np.float64],
+    coupled: bool,
+    k_diss: float,
+    k_prec: float,
+    w_plus: NDArray[np.float64],
+    w_minus: NDArray[np.float64],
+    w_other: float,
+    barrier_height: float,
+    kappa: float,
+    dt: float,
+    beta: float,
+    source: NDArray[np.float64],
+    row_max_rate: NDArray[np.float64],
+) -> None:
+    """One explicit step of every phase in one pass (2D): tilt, rate, update and solute source.
+
+    Per cell: e_d = k (a_s - c) (or the prescribed map), r_j = κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)
+    - 6 e_d η_j(1-η_j), η_j¹ = η_j + Δt r_j into ``eta_next``, ``source`` = -β Δt Σ_j r_j, and
+    the largest |r_j| of each row into ``row_max_rate``.
+    """
+    n_phases, n0, n1 = eta.shape
+    for i in numba.prange(n0):
+        largest = 0.0
+        for j in range(n1):
+            if coupled:
+                drive = solid_activity[i, j] - c[i, j]
+                tilt = (k_diss if drive > 0.0 else k_prec) * drive
+            else:
+                tilt = prescribed_tilt[i, j]
+            total = 0.0
+            for p in range(n_phases):
+                field = eta[p]
+                e = field[i, j]
+                lap = laplacian_at_2d(field, i, j, n0, n1, w_plus, w_minus, w_other)
+                one_minus = 1.0 - e
+                well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
+                rate = kappa * lap - well - tilt * 6.0 * e * one_minus
+                eta_next[p, i, j] = e + dt * rate
+                total += rate
+                largest = max(largest, abs(rate))
+            source[i, j] = -beta * dt * total
+        row_max_rate[i] = largest
+
+
+_fused_step_2d = numba.njit(parallel=True, cache=True)(_fused_step_2d_py)
+_fused_step_2d_serial = numba.njit(cache=True)(_fused_step_2d_py)
+
+
+@numba.njit(cache=True)
+def _max_abs_coupled_tilt(
+    c: NDArray[np.float64], solid_activity: NDArray[np.float64], k_diss: float, k_prec: float
+) -> float:
+    """max |k (a_s - c)| without temporaries (see :func:`pfdem.phasefield.tilt.coupled_tilt`)."""
+    flat_c = c.ravel()
+    flat_a = solid_activity.ravel()
+    largest = 0.0
+    for n in range(flat_c.size):
+        drive = flat_a[n] - flat_c[n]
+        largest = max(largest, abs((k_diss if drive > 0.0 else k_prec) * drive))
+    return largest
+
+
 class PhaseFieldModel:
     """State and step of the coupled model on one grid.
 
@@ -160,7 +227,13 @@ class PhaseFieldModel:
         self._fused_kernel = (
             _allen_cahn_rate_2d if grid.size >= PARALLEL_MIN_CELLS else _allen_cahn_rate_2d_serial
         )
+        self._step_kernel = (
+            _fused_step_2d if grid.size >= PARALLEL_MIN_CELLS else _fused_step_2d_serial
+        )
         self._rate = np.empty_like(self.eta)
+        self._eta_next = np.empty_like(self.eta)
+        self._source = np.empty(grid.shape)
+        self._row_max_rate = np.empty(grid.shape[0])
         rho = self.laplacian.spectral_radius_bound
         self._rho = rho
         dt_ref = stability_safety * 2.0 / (rho * params.kappa + 2.0 * params.barrier_height)
@@ -231,7 +304,7 @@ class PhaseFieldModel:
 
     def suggest_dt(self) -> float:
         """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits."""
-        tilt_max = float(np.max(np.abs(self.tilt()))) if self.eta.size else 0.0
+        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
         limit = (
             self.stability_safety
             * 2.0
@@ -249,16 +322,74 @@ class PhaseFieldModel:
         rungs = math.ceil(math.log(self.dt_ref / limit, LADDER_RATIO) - 1e-12)
         return self.dt_ref * LADDER_RATIO**-rungs
 
+    def _max_abs_tilt(self) -> float:
+        if self.prescribed_tilt is not None:
+            return float(np.max(np.abs(self.prescribed_tilt)))
+        p = self.params
+        if self.solid_activity.shape != self.grid.shape:
+            return float(np.max(np.abs(self.tilt())))
+        return float(
+            _max_abs_coupled_tilt(
+                self.c, np.ascontiguousarray(self.solid_activity), p.k_diss, p.k_prec
+            )
+        )
+
     def step(self, dt: float) -> None:
-        """Advance η explicitly and c implicitly by ``dt`` (internal time)."""
-        rate = self.allen_cahn_rate(self.tilt())
-        self.last_max_rate = float(np.max(np.abs(rate))) if rate.size else 0.0
-        increment = dt * rate
-        self.eta += increment
-        source = -self.params.beta * increment.sum(axis=0)
+        """Advance η explicitly and c implicitly by ``dt`` (internal time).
+
+        In 2D the tilt, the rate, the update of every η_j and the solute source are one
+        compiled pass (:func:`_fused_step_2d`); η is double-buffered, so ``self.eta`` is a new
+        array after each step (hold the model, not the array).
+        """
+        if self.grid.ndim == 2 and self.eta.shape[0] > 0:
+            source = self._fused_step(dt)
+        else:
+            rate = self.allen_cahn_rate(self.tilt())
+            self.last_max_rate = float(np.max(np.abs(rate))) if rate.size else 0.0
+            increment = dt * rate
+            self.eta += increment
+            source = -self.params.beta * increment.sum(axis=0)
         self.c = self.diffusion.step(self.c, dt, source)
         self.time += dt
         self.steps += 1
+
+    def _fused_step(self, dt: float) -> NDArray[np.float64]:
+        p = self.params
+        coupled = self.prescribed_tilt is None
+        shape = self.grid.shape
+        if self.prescribed_tilt is None:
+            activity = np.ascontiguousarray(np.broadcast_to(self.solid_activity, shape))
+            prescribed = self._source  # unused by the kernel
+        else:
+            activity = self._source  # unused by the kernel
+            prescribed = np.ascontiguousarray(np.broadcast_to(self.prescribed_tilt, shape))
+        if not (self.eta.flags.c_contiguous and self.eta.dtype == np.float64):
+            self.eta = np.array(self.eta, dtype=float, order="C")
+        if self._eta_next.shape != self.eta.shape:
+            self._eta_next = np.empty_like(self.eta)
+        lap = self.laplacian
+        self._step_kernel(
+            self.eta,
+            self._eta_next,
+            np.ascontiguousarray(self.c, dtype=float),
+            activity,
+            prescribed,
+            coupled,
+            p.k_diss,
+            p.k_prec,
+            lap.w_plus,
+            lap.w_minus,
+            lap.w_other,
+            p.barrier_height,
+            p.kappa,
+            dt,
+            p.beta,
+            self._source,
+            self._row_max_rate,
+        )
+        self.last_max_rate = float(self._row_max_rate.max())
+        self.eta, self._eta_next = self._eta_next, self.eta
+        return self._source
 
     # -- checkpoint support -----------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -276,6 +407,7 @@ class PhaseFieldModel:
         self.eta = np.array(state["eta"], dtype=float, order="C")
         self.c = np.array(state["c"], dtype=float, order="C")
         self._rate = np.empty_like(self.eta)
+        self._eta_next = np.empty_like(self.eta)
         self.solid_activity = np.asarray(state["solid_activity"], dtype=float)
         self.set_diffusivity(np.asarray(state["diffusivity"], dtype=float))
         self.time = float(state["time"])

@@ -45,8 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.grid import Grid
-from pfdem.operators import Laplacian
-from pfdem.phasefield.free_energy import double_well_derivative
+from pfdem.operators import Laplacian, laplacian_at_2d
 from pfdem.verification.convergence import ORDER_THRESHOLD, CaseResult, convergence_record
 
 KAPPA = 4e-4
@@ -109,6 +108,38 @@ def _source_kernel(
             out[i, j] = 0.5 * sech2_u * (drive - tanh_u * slope2)
 
 
+@numba.njit(cache=True)
+def _step_kernel(
+    u: NDArray[np.float64],
+    u_next: NDArray[np.float64],
+    alpha: NDArray[np.float64],
+    alpha_t: NDArray[np.float64],
+    alpha_x: NDArray[np.float64],
+    alpha_xx: NDArray[np.float64],
+    y: NDArray[np.float64],
+    w_plus: NDArray[np.float64],
+    w_minus: NDArray[np.float64],
+    w_other: float,
+    dt: float,
+) -> None:
+    """One forward-Euler step of the interior of the padded ``u`` into ``u_next`` (one pass):
+    η¹ = η + Δt (κ∇²η - 2η(1-η)(1-2η) + S), with the source of :func:`_source_kernel`."""
+    n0, n1 = u.shape
+    for i in range(alpha.size):
+        drive = (alpha_t[i] - KAPPA * alpha_xx[i]) / _S2K
+        slope2 = alpha_x[i] * alpha_x[i]
+        for j in range(y.size):
+            u_ = (y[j] - alpha[i]) / _S2K
+            decay = math.exp(-2.0 * abs(u_))
+            tanh_u = math.copysign((1.0 - decay) / (1.0 + decay), u_)
+            sech2_u = 4.0 * decay / (1.0 + decay) ** 2
+            source = 0.5 * sech2_u * (drive - tanh_u * slope2)
+            e = u[i + 1, j + 1]
+            lap = laplacian_at_2d(u, i + 1, j + 1, n0, n1, w_plus, w_minus, w_other)
+            well = 2.0 * e * (1.0 - e) * (1.0 - 2.0 * e)
+            u_next[i + 1, j + 1] = e + dt * (KAPPA * lap - well + source)
+
+
 def l2_error(nx: int, end_time: float = END_TIME) -> float:
     """L2 error at ``end_time`` on an ``nx × nx/2`` grid (forward Euler, Δt ≈ 0.2 Δx²/κ)."""
     if nx % 2:
@@ -125,8 +156,8 @@ def l2_error(nx: int, end_time: float = END_TIME) -> float:
     dt = end_time / steps
     u = np.zeros((nx + 2, ny + 2))
     u[1:-1, 1:-1] = exact_solution(x, y, 0.0)
-    lap = np.empty_like(u)
-    source = np.empty((nx, ny))
+    u_next = np.empty_like(u)
+    w_plus, w_minus, w_other = laplacian.w_plus, laplacian.w_minus, laplacian.w_other
     for n in range(steps):
         t = n * dt
         ghosts = exact_solution(x, y_all[[0, -1]], t)
@@ -134,12 +165,8 @@ def l2_error(nx: int, end_time: float = END_TIME) -> float:
         u[1:-1, -1] = ghosts[:, 1]
         u[0, :] = u[-2, :]
         u[-1, :] = u[1, :]
-        laplacian(u, out=lap)
-        _source_kernel(*interface_height(x, t), y, source)
-        interior = u[1:-1, 1:-1]
-        source += KAPPA * lap[1:-1, 1:-1]
-        source -= double_well_derivative(interior, 1.0)
-        interior += dt * source
+        _step_kernel(u, u_next, *interface_height(x, t), y, w_plus, w_minus, w_other, dt)
+        u, u_next = u_next, u
     difference = u[1:-1, 1:-1] - exact_solution(x, y, steps * dt)
     return float(np.sqrt(np.sum(difference**2) * dx * dx))
 
