@@ -109,12 +109,21 @@ class DiffusionSolver(ABC):
         u: NDArray[np.float64],
         dt: float,
         source_increment: NDArray[np.float64] | None = None,
+        reaction: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """Advance ``u`` by ``dt``; ``source_increment`` is ``∫ s dt`` over the step per cell."""
+        """Advance ``u`` by ``dt``; ``source_increment`` is ``∫ s dt`` over the step per cell.
+
+        With ``reaction`` (``a ≥ 0`` per cell, dimensionless) the step solves
+        ``(V(1 + a) - θΔt K) u¹ = V u⁰ + (1-θ)Δt K u⁰ + V Δs``, i.e. a linear sink
+        ``-a u¹/Δt`` taken at the end of the step. That system changes with ``a``: LU
+        factorises it for this step only; AMG reuses the cached hierarchy of ``a = 0`` as
+        the preconditioner (the sink only adds to the diagonal).
+        """
         _ = self.matrix  # raises before the first set_diffusivity
         updated = np.array(u, dtype=float).ravel()
         if source_increment is not None:
             updated += source_increment.ravel()
+        flat_reaction = None if reaction is None else np.asarray(reaction, float).ravel()
         index = self._active_index
         if index.size:
             volumes = self.volumes[index]
@@ -123,17 +132,35 @@ class DiffusionSolver(ABC):
                 assert self._active_matrix is not None
                 rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
             with limited_blas_threads(1):
-                solution = self._solve(self._prepared(dt), rhs, dt)
+                if flat_reaction is None:
+                    solution = self._solve(self._prepared(dt), rhs, volumes)
+                else:
+                    assert self._active_matrix is not None
+                    mass = volumes * (1.0 + flat_reaction[index])
+                    system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
+                    solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
             if not np.all(np.isfinite(solution)):
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
+            if flat_reaction is not None:
+                # cells outside the system: (1 + a) u¹ = u⁰ + Δs
+                updated /= 1.0 + flat_reaction
             updated[index] = solution
+        elif flat_reaction is not None:
+            updated /= 1.0 + flat_reaction
         return updated.reshape(u.shape)
 
     @abstractmethod
     def _prepare(self, system: sp.csr_matrix) -> Any: ...
 
     @abstractmethod
-    def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]: ...
+    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any: ...
+
+    @abstractmethod
+    def _solve(
+        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Solve the prepared system; ``mass`` is its diagonal mass term (``V`` or ``V(1+a)``,
+        the column sums of the system, which fix the exact balance)."""
 
 
 class DirectLUSolver(DiffusionSolver):
@@ -144,8 +171,34 @@ class DirectLUSolver(DiffusionSolver):
     def _prepare(self, system: sp.csr_matrix) -> Any:
         return spla.splu(system.tocsc(), permc_spec="MMD_AT_PLUS_A")
 
-    def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        return np.asarray(prepared.solve(rhs))
+    reactive_tolerance: ClassVar[float] = 1e-12
+
+    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
+        return system, self._prepared(dt)
+
+    def _solve(
+        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        if not isinstance(prepared, tuple):
+            return np.asarray(prepared.solve(rhs))
+        # The sink only adds V a ≥ 0 to the diagonal: CG preconditioned by the cached
+        # factorisation of a = 0 (eigenvalues of M⁻¹A in [1, 1 + max a]) costs a few
+        # back-substitutions instead of a new factorisation; the balance is then made exact.
+        system, factor = prepared
+        preconditioner = spla.LinearOperator(system.shape, matvec=factor.solve)
+        solution, info = spla.cg(
+            system,
+            rhs,
+            x0=factor.solve(rhs),
+            rtol=self.reactive_tolerance,
+            atol=0.0,
+            M=preconditioner,
+            maxiter=200,
+        )
+        if info != 0:
+            raise LinearSolverError(f"LU-preconditioned CG did not converge (info={info})")
+        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
+        return np.asarray(solution + shortfall / float(np.sum(mass)))
 
 
 class AMGSolver(DiffusionSolver):
@@ -164,9 +217,13 @@ class AMGSolver(DiffusionSolver):
         hierarchy = pyamg.ruge_stuben_solver(system)
         return system, hierarchy.aspreconditioner(cycle="V")
 
-    def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
+        return system, self._prepared(dt)[1]
+
+    def _solve(
+        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         system, preconditioner = prepared
-        volumes = self.volumes[self._active_index]
         iterations = 0
 
         def count(_: Any) -> None:
@@ -176,7 +233,7 @@ class AMGSolver(DiffusionSolver):
         solution, info = spla.cg(
             system,
             rhs,
-            x0=rhs / volumes,
+            x0=rhs / mass,
             rtol=self.tolerance,
             atol=0.0,
             M=preconditioner,
@@ -189,9 +246,9 @@ class AMGSolver(DiffusionSolver):
                 f"AMG-CG did not reach rtol={self.tolerance:g} in 500 iterations (info={info})"
             )
         # Exact balance: 1ᵀK = 0 on the diffusive block, so the exact solution has
-        # Σ V x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
-        shortfall = float(np.sum(rhs) - np.dot(volumes, solution))
-        return np.asarray(solution + shortfall / float(np.sum(volumes)))
+        # Σ mass x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
+        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
+        return np.asarray(solution + shortfall / float(np.sum(mass)))
 
 
 def make_diffusion_solver(

@@ -92,3 +92,29 @@ def test_blas_threads_are_limited_and_restored():
     assert blas_thread_counts() == before
     with pytest.raises(ValueError, match="n_threads"), limited_blas_threads(0):
         pass
+
+
+@pytest.mark.parametrize("name", sorted(DiffusionSolver.registry))
+def test_reactive_step_matches_direct_solve_and_balances(name):
+    """(V(1+a) - Δt K) u¹ = V(u⁰ + Δs): a direct solve, and Σ V((1+a)u¹ - u⁰ - Δs) = 0."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from pfdem.operators import diffusion_matrix
+
+    grid = Grid((26, 18), geometry="axisymmetric")
+    rng = np.random.default_rng(5)
+    diffusivity = np.where(rng.random(grid.shape) > 0.3, 20.0, 0.0)
+    reaction = np.where(rng.random(grid.shape) > 0.7, 5.0 * rng.random(grid.shape), 0.0)
+    u = rng.random(grid.shape)
+    source = rng.normal(size=grid.shape) * 1e-2
+    solver = make_diffusion_solver(name, grid)
+    solver.set_diffusivity(diffusivity)
+    solver.step(u, 0.4)  # the a = 0 system is cached first (AMG's preconditioner)
+    got = solver.step(u, 0.4, source, reaction=reaction)
+    volumes = grid.cell_volumes.ravel()
+    system = sp.diags(volumes * (1 + reaction.ravel())) - 0.4 * diffusion_matrix(grid, diffusivity)
+    expected = spla.spsolve(system.tocsc(), volumes * (u + source).ravel())
+    np.testing.assert_allclose(got.ravel(), expected, rtol=1e-9, atol=1e-11)
+    balance = np.sum(volumes * ((1 + reaction.ravel()) * got.ravel() - (u + source).ravel()))
+    assert abs(balance) < 1e-12 * np.sum(volumes * u.ravel())

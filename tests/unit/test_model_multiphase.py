@@ -104,3 +104,77 @@ def test_fused_step_matches_rate_then_update(prescribed):
         np.testing.assert_allclose(fused.eta, reference.eta, rtol=0, atol=1e-14)
         np.testing.assert_allclose(fused.c, reference.c, rtol=0, atol=1e-13)
         assert fused.last_max_rate == pytest.approx(float(np.abs(rate).max()), rel=1e-14)
+
+
+def _stiff_film(scheme, grid):
+    """Slab under a loaded film with a stiff η-c exchange (1.5βk = 270 ≫ ρκ ≈ 29)."""
+    kappa = gradient_coefficient(1.0, 6.0)
+    y = grid.centers(1)[None, :]
+    x = grid.centers(0)[:, None]
+    eta = np.broadcast_to(equilibrium_profile(y - 12.0, kappa, 1.0), grid.shape).copy()[None]
+    film = x < grid.shape[0] / 2
+    a_s = np.where(film, 2.0, 1.0) * np.ones(grid.shape)
+    diffusivity = np.where(eta[0] > 0.9, 0.0, np.where(film, 0.5, 50.0))
+    params = PhaseFieldParameters(1.0, kappa, k_diss=3.0, k_prec=0.0, beta=60.0)
+    return PhaseFieldModel(
+        grid,
+        params,
+        eta,
+        np.ones(grid.shape),
+        make_diffusion_solver("lu", grid),
+        diffusivity,
+        solid_activity=a_s,
+        allen_cahn_scheme=scheme,
+    )
+
+
+@pytest.mark.parametrize("geometry", ["cartesian", "axisymmetric"])
+def test_semi_implicit_converges_to_explicit_and_conserves(geometry):
+    """First order in Δt towards a fine explicit solution, with steps 2-4× the explicit
+    limit (which the 1.5βk term sets here); ∫(c + βη) conserved to round-off."""
+    grid = Grid((24, 30), geometry=geometry)  # type: ignore[arg-type]
+    end = 1.0
+    reference = _stiff_film("explicit", grid)
+    limit = reference.suggest_dt()
+    assert reference.chemical_stiffness > 200
+    n = int(np.ceil(end / (0.125 * limit)))
+    for _ in range(n):
+        reference.step(end / n)
+    errors = []
+    for factor in (4.0, 2.0):
+        model = _stiff_film("semi_implicit", grid)
+        m0 = model.conserved_mass()
+        steps = round(end / (factor * limit))
+        for _ in range(steps):
+            model.step(end / steps)
+        assert abs(model.conserved_mass() - m0) / m0 < 1e-12
+        errors.append(float(np.abs(model.eta - reference.eta).max()))
+    order = np.log2(errors[0] / errors[1])
+    assert errors[1] < 1e-3
+    assert order > 0.8
+
+
+def test_semi_implicit_array_path_matches_fused():
+    grid = Grid((24, 30))
+    fused, arrays = _stiff_film("semi_implicit", grid), _stiff_film("semi_implicit", grid)
+    dt = 5 * fused.suggest_dt()
+    for _ in range(5):
+        fused.step(dt)
+        arrays._array_step(dt)
+        # the reactive solve is CG to rtol 1e-12, so round-off differences grow to ~1e-12
+        np.testing.assert_allclose(fused.eta, arrays.eta, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(fused.c, arrays.c, rtol=0, atol=1e-10)
+
+
+def test_unknown_scheme():
+    grid = Grid((8, 8))
+    with pytest.raises(ValueError, match="allen_cahn_scheme must be one of explicit"):
+        PhaseFieldModel(
+            grid,
+            PhaseFieldParameters(1.0, 1.0, 0.1, 0.1, 1.0),
+            np.zeros((1, 8, 8)),
+            np.ones((8, 8)),
+            make_diffusion_solver("lu", grid),
+            np.ones((8, 8)),
+            allen_cahn_scheme="crank",
+        )

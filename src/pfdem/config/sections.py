@@ -80,6 +80,14 @@ class NumericsSection(Section):
         ge=0.5,
         le=1.0,
     )
+    allen_cahn_scheme: str = param(
+        "explicit",
+        doc=(
+            "Allen-Cahn time scheme: explicit (forward Euler) or semi_implicit (local eta-c "
+            "exchange at the end of the step, drops its term from the stability limit)"
+        ),
+        choices=("explicit", "semi_implicit"),
+    )
     stability_safety: float = param(
         0.8, doc="fraction of the explicit Allen-Cahn stability limit used as step", gt=0.0, le=1.0
     )

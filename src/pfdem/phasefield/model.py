@@ -15,6 +15,23 @@ the step. The step is the largest ``Δt_ref 2^(-k/2)`` below the explicit stabil
 ``2 s / (ρ(∇²) κ + 2h + 6 max|e_d| + 1.5 β k_max)`` (the last term is the local η-c exchange)
 and the accuracy limit ``max Δη``, ``Δt_ref`` being the limit without tilt, capped by the
 user; the ladder keeps the number of distinct steps (hence LU factorisations) small.
+
+Semi-implicit scheme (``allen_cahn_scheme = "semi_implicit"``, IMEX): in the coupled problems
+the stiffest term is not the Laplacian but the η-c exchange: dissolving η raises c by β Δη,
+which lowers the drive u = a_s - c; u relaxes at the rate 6βkη(1-η) ≤ 1.5βk (about 280
+against ρκ ≈ 29 in the default indentation run). With k and g_j = 6η_j(1-η_j) frozen at the
+start of the step, the tilt is taken with the end-of-step solute c¹:
+
+    Δη_j = Δt (κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)) - Δt k g_j (a_s - c¹),
+    (1 + a) c¹ - Δt ∇·(κ_c∇c¹) = c⁰ - β Σ_j Δt(κ∇²η_j - ...) + a a_s,   a = βΔt k Σ_j g_j,
+
+one linear solve for c¹ (the exchange is a sink of the solute system, solved together with
+diffusion, so the quasi-steady balance between dissolution and drainage is kept whatever
+a = Δt·rate), then η_j in closed form. Substituting shows c¹ - c⁰ = -β Σ_j Δη_j + Δt ∇·(κ_c∇c¹)
+exactly, so ``∫(c + β Σ_j η_j)`` is conserved as in the explicit scheme. Laplacian and double
+well stay explicit; the 1.5βk term leaves the stability limit, so the step is set by
+``max Δη`` (the accuracy target) and the explicit diffusion limit. First order in time, like
+forward Euler. With a prescribed tilt there is no exchange and both schemes are the same step.
 """
 
 from __future__ import annotations
@@ -31,6 +48,9 @@ from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
 from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, laplacian_at_2d
 from pfdem.phasefield.tilt import coupled_tilt
+
+ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit")
+"""Time schemes of the Allen-Cahn step (see the module docstring)."""
 
 LADDER_RATIO = math.sqrt(2.0)
 """Ratio between successive allowed steps (at most a factor √2 below the limit)."""
@@ -111,6 +131,7 @@ def _fused_step_2d_py(
     solid_activity: NDArray[np.float64],
     prescribed_tilt: NDArray[np.float64],
     coupled: bool,
+    implicit_exchange: bool,
     k_diss: float,
     k_prec: float,
     w_plus: NDArray[np.float64],
@@ -121,24 +142,37 @@ def _fused_step_2d_py(
     dt: float,
     beta: float,
     source: NDArray[np.float64],
+    reaction: NDArray[np.float64],
+    rate_factor: NDArray[np.float64],
     row_max_rate: NDArray[np.float64],
 ) -> None:
-    """One explicit step of every phase in one pass (2D): tilt, rate, update and solute source.
+    """One step of every phase in one pass (2D): tilt, rate, update and solute source.
 
-    Per cell: e_d = k (a_s - c) (or the prescribed map), r_j = κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)
-    - 6 e_d η_j(1-η_j), η_j¹ = η_j + Δt r_j into ``eta_next``, ``source`` = -β Δt Σ_j r_j, and
-    the largest |r_j| of each row into ``row_max_rate``.
+    Explicit (``implicit_exchange`` False or a prescribed tilt): per cell, with u = a_s - c,
+    e_d = k u (or the prescribed map) and g_j = 6η_j(1-η_j), r_j = κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)
+    - e_d g_j; writes η_j + Δt r_j into ``eta_next``, ``source`` = -β Δt Σ_j r_j and
+    max_j |r_j| of each row into ``row_max_rate``.
+
+    Semi-implicit (coupled tilt): writes the tilt-free part Δt(κ∇²η_j - 2hη_j(1-η_j)(1-2η_j))
+    into ``eta_next``, k into ``rate_factor``, ``reaction`` = a = βΔt k Σ_j g_j and
+    ``source`` = -β Δt Σ_j (tilt-free r_j) + a a_s; :func:`_finish_exchange` completes η.
     """
     n_phases, n0, n1 = eta.shape
+    implicit = coupled and implicit_exchange
     for i in numba.prange(n0):
         largest = 0.0
         for j in range(n1):
+            k = 0.0
+            tilt = 0.0
             if coupled:
                 drive = solid_activity[i, j] - c[i, j]
-                tilt = (k_diss if drive > 0.0 else k_prec) * drive
+                k = k_diss if drive > 0.0 else k_prec
+                if not implicit:
+                    tilt = k * drive
             else:
                 tilt = prescribed_tilt[i, j]
             total = 0.0
+            weight = 0.0
             for p in range(n_phases):
                 field = eta[p]
                 e = field[i, j]
@@ -146,11 +180,50 @@ def _fused_step_2d_py(
                 one_minus = 1.0 - e
                 well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
                 rate = kappa * lap - well - tilt * 6.0 * e * one_minus
-                eta_next[p, i, j] = e + dt * rate
                 total += rate
-                largest = max(largest, abs(rate))
+                weight += 6.0 * e * one_minus
+                if implicit:
+                    eta_next[p, i, j] = dt * rate
+                else:
+                    eta_next[p, i, j] = e + dt * rate
+                    largest = max(largest, abs(rate))
             source[i, j] = -beta * dt * total
+            if implicit:
+                a = beta * dt * k * weight
+                reaction[i, j] = a
+                rate_factor[i, j] = k
+                source[i, j] += a * solid_activity[i, j]
         row_max_rate[i] = largest
+
+
+def _finish_exchange_py(
+    eta: NDArray[np.float64],
+    eta_next: NDArray[np.float64],
+    c_new: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    rate_factor: NDArray[np.float64],
+    dt: float,
+) -> float:
+    """η_j¹ = η_j + (tilt-free Δη_j in ``eta_next``) - Δt k g_j (a_s - c¹); returns max|Δη|/Δt.
+
+    Arrays are flattened over the cells: ``eta`` and ``eta_next`` ``(n_phases, n_cells)``.
+    """
+    n_phases, n_cells = eta.shape
+    largest = np.zeros(n_cells)
+    for n in numba.prange(n_cells):
+        tilt = rate_factor[n] * (solid_activity[n] - c_new[n])
+        m = 0.0
+        for p in range(n_phases):
+            e = eta[p, n]
+            change = eta_next[p, n] - dt * tilt * 6.0 * e * (1.0 - e)
+            eta_next[p, n] = e + change
+            m = max(m, abs(change))
+        largest[n] = m
+    return largest.max() / dt if n_cells else 0.0
+
+
+_finish_exchange = numba.njit(parallel=True, cache=True)(_finish_exchange_py)
+_finish_exchange_serial = numba.njit(cache=True)(_finish_exchange_py)
 
 
 _fused_step_2d = numba.njit(parallel=True, cache=True)(_fused_step_2d_py)
@@ -184,6 +257,8 @@ class PhaseFieldModel:
     solid_activity : a_s map (1 outside contacts)
     prescribed_tilt : if given, e_d is this map and does not depend on c
     stability_safety, max_eta_change, dt_max : step controls (internal time)
+    allen_cahn_scheme : ``"explicit"`` (forward Euler) or ``"semi_implicit"`` (the local η-c
+        exchange taken at the end of the step, see :func:`_fused_step_2d_py`)
     """
 
     def __init__(
@@ -199,7 +274,14 @@ class PhaseFieldModel:
         stability_safety: float = 0.8,
         max_eta_change: float = 0.05,
         dt_max: float | None = None,
+        allen_cahn_scheme: str = "explicit",
     ) -> None:
+        if allen_cahn_scheme not in ALLEN_CAHN_SCHEMES:
+            raise ValueError(
+                f"allen_cahn_scheme must be one of {', '.join(ALLEN_CAHN_SCHEMES)}, "
+                f"got {allen_cahn_scheme!r}"
+            )
+        self.allen_cahn_scheme = allen_cahn_scheme
         if eta.ndim != grid.ndim + 1 or eta.shape[1:] != grid.shape:
             raise ValueError(f"eta must have shape (n_phases, {grid.shape}), got {eta.shape}")
         if c.shape != grid.shape:
@@ -233,7 +315,12 @@ class PhaseFieldModel:
         self._rate = np.empty_like(self.eta)
         self._eta_next = np.empty_like(self.eta)
         self._source = np.empty(grid.shape)
+        self._reaction = np.zeros(grid.shape)
+        self._rate_factor = np.zeros(grid.shape)
         self._row_max_rate = np.empty(grid.shape[0])
+        self._finish_kernel = (
+            _finish_exchange if grid.size >= PARALLEL_MIN_CELLS else _finish_exchange_serial
+        )
         rho = self.laplacian.spectral_radius_bound
         self._rho = rho
         dt_ref = stability_safety * 2.0 / (rho * params.kappa + 2.0 * params.barrier_height)
@@ -296,9 +383,10 @@ class PhaseFieldModel:
     def chemical_stiffness(self) -> float:
         """Rate 1.5 β k_max of the local η-c exchange (u = a_s - c relaxes as -6βkη(1-η)u).
 
-        Zero when the tilt is prescribed (no feedback of c on η).
+        Zero when the tilt is prescribed (no feedback of c on η) or the exchange is implicit
+        (``allen_cahn_scheme = "semi_implicit"``).
         """
-        if self.prescribed_tilt is not None:
+        if self.prescribed_tilt is not None or self.allen_cahn_scheme == "semi_implicit":
             return 0.0
         return 1.5 * self.params.beta * max(self.params.k_diss, self.params.k_prec)
 
@@ -334,26 +422,49 @@ class PhaseFieldModel:
             )
         )
 
+    @property
+    def _implicit_exchange(self) -> bool:
+        return self.allen_cahn_scheme == "semi_implicit" and self.prescribed_tilt is None
+
     def step(self, dt: float) -> None:
-        """Advance η explicitly and c implicitly by ``dt`` (internal time).
+        """Advance η and c by ``dt`` (internal time), with the model's Allen-Cahn scheme.
 
         In 2D the tilt, the rate, the update of every η_j and the solute source are one
-        compiled pass (:func:`_fused_step_2d`); η is double-buffered, so ``self.eta`` is a new
-        array after each step (hold the model, not the array).
+        compiled pass (:func:`_fused_step_2d_py`); η is double-buffered, so ``self.eta`` is a
+        new array after each step (hold the model, not the array). The semi-implicit scheme
+        adds the exchange as a linear sink of the solute solve and then completes η in a
+        second pass (:func:`_finish_exchange_py`).
         """
-        if self.grid.ndim == 2 and self.eta.shape[0] > 0:
-            source = self._fused_step(dt)
+        if self.eta.shape[0] == 0:
+            self.c = self.diffusion.step(self.c, dt)
+        elif self.grid.ndim == 2:
+            self._fused_step(dt)
         else:
-            rate = self.allen_cahn_rate(self.tilt())
-            self.last_max_rate = float(np.max(np.abs(rate))) if rate.size else 0.0
-            increment = dt * rate
-            self.eta += increment
-            source = -self.params.beta * increment.sum(axis=0)
-        self.c = self.diffusion.step(self.c, dt, source)
+            self._array_step(dt)
         self.time += dt
         self.steps += 1
 
-    def _fused_step(self, dt: float) -> NDArray[np.float64]:
+    def _array_step(self, dt: float) -> None:
+        """The same schemes with array operations (any dimension)."""
+        p = self.params
+        if not self._implicit_exchange:
+            increment = dt * self.allen_cahn_rate(self.tilt())
+            self.last_max_rate = float(np.max(np.abs(increment))) / dt
+            self.eta += increment
+            self.c = self.diffusion.step(self.c, dt, -p.beta * increment.sum(axis=0))
+            return
+        drive = self.solid_activity - self.c
+        k = np.where(drive > 0.0, p.k_diss, p.k_prec)
+        base = dt * self.allen_cahn_rate(np.zeros(self.grid.shape))
+        weight = 6.0 * self.eta * (1.0 - self.eta)
+        reaction = p.beta * dt * k * weight.sum(axis=0)
+        source = -p.beta * base.sum(axis=0) + reaction * self.solid_activity
+        self.c = self.diffusion.step(self.c, dt, source, reaction=reaction)
+        increment = base - dt * k * (self.solid_activity - self.c) * weight
+        self.last_max_rate = float(np.max(np.abs(increment))) / dt
+        self.eta += increment
+
+    def _fused_step(self, dt: float) -> None:
         p = self.params
         coupled = self.prescribed_tilt is None
         shape = self.grid.shape
@@ -367,6 +478,7 @@ class PhaseFieldModel:
             self.eta = np.array(self.eta, dtype=float, order="C")
         if self._eta_next.shape != self.eta.shape:
             self._eta_next = np.empty_like(self.eta)
+        implicit = self._implicit_exchange
         lap = self.laplacian
         self._step_kernel(
             self.eta,
@@ -375,6 +487,7 @@ class PhaseFieldModel:
             activity,
             prescribed,
             coupled,
+            implicit,
             p.k_diss,
             p.k_prec,
             lap.w_plus,
@@ -385,11 +498,27 @@ class PhaseFieldModel:
             dt,
             p.beta,
             self._source,
+            self._reaction,
+            self._rate_factor,
             self._row_max_rate,
         )
-        self.last_max_rate = float(self._row_max_rate.max())
+        if implicit:
+            self.c = self.diffusion.step(self.c, dt, self._source, reaction=self._reaction)
+            n_phases = self.eta.shape[0]
+            self.last_max_rate = float(
+                self._finish_kernel(
+                    self.eta.reshape(n_phases, -1),
+                    self._eta_next.reshape(n_phases, -1),
+                    np.ascontiguousarray(self.c, dtype=float).ravel(),
+                    activity.ravel(),
+                    self._rate_factor.ravel(),
+                    dt,
+                )
+            )
+        else:
+            self.last_max_rate = float(self._row_max_rate.max())
+            self.c = self.diffusion.step(self.c, dt, self._source)
         self.eta, self._eta_next = self._eta_next, self.eta
-        return self._source
 
     # -- checkpoint support -----------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:

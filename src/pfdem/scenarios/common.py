@@ -67,4 +67,5 @@ def build_model(
         stability_safety=num.stability_safety,
         max_eta_change=num.max_eta_change,
         dt_max=dt_max,
+        allen_cahn_scheme=num.allen_cahn_scheme,
     )

@@ -19,11 +19,12 @@ and 50 in the pore (100 × contrast); k_diss = 0.1, k_prec = 0.05, β = 2 (the i
 for any β; with the physical 62.27 a supersaturation of 0.5 precipitates only 0.5/62 ≈ 0.008
 cell per cell of pore height, too little to exercise the precipitation branch).
 1000 steps of the model's own (suggested) step. Quick mode: 32² Cartesian cells, both
-solvers; full mode: 64² cells, Cartesian and axisymmetric, both solvers.
+solvers, both Allen-Cahn schemes (explicit and semi-implicit); full mode: 64² cells,
+Cartesian and axisymmetric, both solvers, both schemes.
 
 Thresholds (issue 2): relative drift ``max_t |M(t) - M(0)| / |M(0)| < 1e-10`` for every
-solver ("lu", "amg") and geometry; and both processes happened: the dissolved and precipitated
-solid ``∫ max(∓Δη, 0) dV`` each exceed 1e-3 of the initial solid ``∫ η dV``.
+solver ("lu", "amg"), scheme and geometry; and both processes happened: the dissolved and
+precipitated solid ``∫ max(∓Δη, 0) dV`` each exceed 1e-3 of the initial solid ``∫ η dV``.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import numpy as np
 from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
 from pfdem.grid import Geometry, Grid
 from pfdem.phasefield.free_energy import equilibrium_profile, gradient_coefficient
-from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
+from pfdem.phasefield.model import ALLEN_CAHN_SCHEMES, PhaseFieldModel, PhaseFieldParameters
 from pfdem.verification.convergence import CaseResult
 
 DRIFT_THRESHOLD = 1e-10
@@ -52,7 +53,9 @@ CONTACT_ACTIVITY = 2.0
 PORE_CONCENTRATION = 1.5
 
 
-def build_model(geometry: Geometry, cells: int, solver_name: str) -> PhaseFieldModel:
+def build_model(
+    geometry: Geometry, cells: int, solver_name: str, scheme: str = "explicit"
+) -> PhaseFieldModel:
     """The slab / film / pore set-up of the module docstring on a ``cells²`` grid."""
     grid = Grid((cells, cells), geometry=geometry)
     kappa = gradient_coefficient(1.0, INTERFACE_CELLS)
@@ -78,12 +81,15 @@ def build_model(geometry: Geometry, cells: int, solver_name: str) -> PhaseFieldM
         make_diffusion_solver(solver_name, grid),
         diffusivity,
         solid_activity=solid_activity,
+        allen_cahn_scheme=scheme,
     )
 
 
-def mass_drift(geometry: Geometry, cells: int, solver_name: str) -> dict[str, float]:
+def mass_drift(
+    geometry: Geometry, cells: int, solver_name: str, scheme: str = "explicit"
+) -> dict[str, float]:
     """Run :data:`STEPS` steps; relative drift and the dissolved / precipitated fractions."""
-    model = build_model(geometry, cells, solver_name)
+    model = build_model(geometry, cells, solver_name, scheme)
     grid = model.grid
     initial_mass = model.conserved_mass()
     initial_eta = model.eta[0].copy()
@@ -114,14 +120,17 @@ def case_mass_conservation(quick: bool) -> CaseResult:
     Returns
     -------
     record : ``error`` (worst relative drift), ``threshold`` 1e-10, ``runs`` keyed
-        ``"geometry/solver"`` with the drift and the dissolved / precipitated fractions
+        ``"geometry/solver/scheme"`` with the drift and the dissolved / precipitated fractions
     """
     cells = 32 if quick else 64
     geometries: tuple[Geometry, ...] = ("cartesian",) if quick else ("cartesian", "axisymmetric")
     runs: dict[str, dict[str, float]] = {}
     for geometry in geometries:
         for solver_name in DiffusionSolver.registry:
-            runs[f"{geometry}/{solver_name}"] = mass_drift(geometry, cells, solver_name)
+            for scheme in ALLEN_CAHN_SCHEMES:
+                runs[f"{geometry}/{solver_name}/{scheme}"] = mass_drift(
+                    geometry, cells, solver_name, scheme
+                )
     error = max(run["relative_drift"] for run in runs.values())
     dissolution = all(run["dissolved_fraction"] > ACTIVITY_THRESHOLD for run in runs.values())
     precipitation = all(run["precipitated_fraction"] > ACTIVITY_THRESHOLD for run in runs.values())
