@@ -164,12 +164,26 @@ class DiffusionSolver(ABC):
 
 
 class DirectLUSolver(DiffusionSolver):
-    """SuperLU factorisation (MMD on AᵀA+A ordering), reused for every step."""
+    """SuperLU factorisation, reused for every step.
+
+    Column ordering: MMD on AᵀA+A when the diffusive cells fill at least half of the grid,
+    COLAMD otherwise. Measured with ``splu`` on the restricted systems (2 cores): on a
+    packing-like map (κ_c = 0 in grains, 29 % diffusive cells, 256²) MMD(AᵀA+A) took 8.4 s to
+    factorise and 35 ms per solve against 0.07 s and 1.3 ms with COLAMD; on a fully diffusive
+    two-region map (256²) MMD(AᵀA+A) was 2.4× faster per solve (16 against 39 ms).
+    """
 
     name = "lu"
+    dense_fraction: ClassVar[float] = 0.5
+
+    @property
+    def ordering(self) -> str:
+        """The SuperLU column ordering used for the current map."""
+        share = self.active_cells / max(self.grid.size, 1)
+        return "MMD_AT_PLUS_A" if share >= self.dense_fraction else "COLAMD"
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
-        return spla.splu(system.tocsc(), permc_spec="MMD_AT_PLUS_A")
+        return spla.splu(system.tocsc(), permc_spec=self.ordering)
 
     reactive_tolerance: ClassVar[float] = 1e-12
 
@@ -206,7 +220,7 @@ class AMGSolver(DiffusionSolver):
 
     name = "amg"
 
-    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-12) -> None:
+    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-8) -> None:
         super().__init__(grid, theta)
         self.tolerance = tolerance
         self.last_iterations = 0
@@ -252,7 +266,7 @@ class AMGSolver(DiffusionSolver):
 
 
 def make_diffusion_solver(
-    name: str, grid: Grid, theta: float = 1.0, amg_tolerance: float = 1e-12
+    name: str, grid: Grid, theta: float = 1.0, amg_tolerance: float = 1e-8
 ) -> DiffusionSolver:
     """Build the solver registered under ``name`` (``"lu"`` or ``"amg"``)."""
     if name not in DiffusionSolver.registry:

@@ -19,6 +19,7 @@ def _map(grid: Grid) -> np.ndarray:
 @pytest.mark.parametrize("geometry", ["cartesian", "axisymmetric"])
 @pytest.mark.parametrize("theta", [1.0, 0.5])
 def test_conserves_mass_to_round_off(name, geometry, theta):
+    """At the default (loose, 1e-8) AMG tolerance too: the balance is corrected exactly."""
     grid = Grid((24, 20), geometry=geometry)  # type: ignore[arg-type]
     solver = make_diffusion_solver(name, grid, theta)
     solver.set_diffusivity(_map(grid))
@@ -35,7 +36,7 @@ def test_solvers_agree_and_factorise_once():
     u0 = np.random.default_rng(2).random(grid.shape)
     results = {}
     for name in DiffusionSolver.registry:
-        solver = make_diffusion_solver(name, grid)
+        solver = make_diffusion_solver(name, grid, amg_tolerance=1e-12)
         solver.set_diffusivity(_map(grid))
         u = u0
         for _ in range(5):
@@ -68,7 +69,7 @@ def test_restricted_system_matches_the_full_one(name, theta):
     diffusivity[:10] = 0.0  # a "grain" block of zero diffusivity
     u = rng.random(grid.shape)
     source = rng.normal(size=grid.shape) * 1e-2
-    solver = make_diffusion_solver(name, grid, theta)
+    solver = make_diffusion_solver(name, grid, theta, amg_tolerance=1e-12)
     solver.set_diffusivity(diffusivity)
     matrix = diffusion_matrix(grid, diffusivity)
     dt = 0.9
@@ -108,7 +109,7 @@ def test_reactive_step_matches_direct_solve_and_balances(name):
     reaction = np.where(rng.random(grid.shape) > 0.7, 5.0 * rng.random(grid.shape), 0.0)
     u = rng.random(grid.shape)
     source = rng.normal(size=grid.shape) * 1e-2
-    solver = make_diffusion_solver(name, grid)
+    solver = make_diffusion_solver(name, grid, amg_tolerance=1e-12)
     solver.set_diffusivity(diffusivity)
     solver.step(u, 0.4)  # the a = 0 system is cached first (AMG's preconditioner)
     got = solver.step(u, 0.4, source, reaction=reaction)
@@ -118,3 +119,14 @@ def test_reactive_step_matches_direct_solve_and_balances(name):
     np.testing.assert_allclose(got.ravel(), expected, rtol=1e-9, atol=1e-11)
     balance = np.sum(volumes * ((1 + reaction.ravel()) * got.ravel() - (u + source).ravel()))
     assert abs(balance) < 1e-12 * np.sum(volumes * u.ravel())
+
+
+def test_lu_ordering_follows_the_diffusive_share():
+    grid = Grid((20, 20))
+    solver = make_diffusion_solver("lu", grid)
+    solver.set_diffusivity(np.ones(grid.shape))
+    assert solver.ordering == "MMD_AT_PLUS_A"  # type: ignore[attr-defined]
+    sparse = np.zeros(grid.shape)
+    sparse[:5] = 1.0
+    solver.set_diffusivity(sparse)
+    assert solver.ordering == "COLAMD"  # type: ignore[attr-defined]

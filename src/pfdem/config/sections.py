@@ -96,7 +96,13 @@ class NumericsSection(Section):
         0.05, doc="accuracy limit: largest change of any eta in one step", gt=0.0, le=0.5
     )
     amg_tolerance: float = param(
-        1e-12, doc="relative residual tolerance of the AMG-preconditioned CG", gt=0.0, lt=1e-3
+        1e-8,
+        doc=(
+            "relative residual tolerance of the AMG-preconditioned CG (the solute balance is "
+            "made exact after the solve, whatever the tolerance)"
+        ),
+        gt=0.0,
+        lt=1e-3,
     )
 
 
