@@ -82,17 +82,17 @@ def _add_bench_parser(subparsers: argparse._SubParsersAction) -> None:
 def _bench_main(args: argparse.Namespace) -> int:
     import json
 
-    from pfdem.bench import run_benchmarks
+    from pfdem.bench import all_passed, run_benchmarks, summary_line
 
     results = run_benchmarks(args.only, quick=args.quick)
     if args.json:
         print(json.dumps(results, indent=2, sort_keys=True))
     else:
         for name, result in results["benchmarks"].items():
-            print(f"[{name}]")
+            print(summary_line(name, result))
             for key, value in result.items():
                 print(f"  {key}: {value}")
-    return 0
+    return 0 if all_passed(results) else 1
 
 
 def build_parser() -> argparse.ArgumentParser:

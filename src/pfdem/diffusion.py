@@ -120,9 +120,11 @@ class DiffusionSolver(ABC):
         the preconditioner (the sink only adds to the diagonal).
         """
         _ = self.matrix  # raises before the first set_diffusivity
-        updated = np.array(u, dtype=float).ravel()
-        if source_increment is not None:
-            updated += source_increment.ravel()
+        flat_u = np.asarray(u, dtype=float).ravel()
+        if source_increment is None:
+            updated = flat_u.copy()
+        else:
+            updated = flat_u + np.asarray(source_increment, dtype=float).ravel()
         flat_reaction = None if reaction is None else np.asarray(reaction, float).ravel()
         index = self._active_index
         if index.size:

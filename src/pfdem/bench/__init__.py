@@ -1,5 +1,9 @@
 """Benchmarks for ``pfdem bench``: each returns a JSON-able dict with its measure, baseline
 and ratio, measured in one run (never as timed unit tests).
+
+Every result has ``value``, ``unit``, ``baseline``, ``baseline_is``, ``ratio``, ``target``
+and ``passed`` (``None`` where quick mode has no target); :func:`summary_line` prints them
+and :func:`all_passed` is what ``pfdem bench`` turns into its exit status (1 on a miss).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import numpy as np
 _BENCHMARKS: dict[str, str] = {
     "allen_cahn_step": "pfdem.bench.phasefield:allen_cahn_benchmark",
     "diffusion_solve": "pfdem.bench.phasefield:diffusion_benchmark",
+    "cost_growth": "pfdem.bench.phasefield:growth_benchmark",
     "dem_step": "pfdem.bench.dem:dem_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
@@ -21,6 +26,26 @@ _BENCHMARKS: dict[str, str] = {
 
 SLOW = frozenset({"section2_reproduction"})
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
+
+
+def summary_line(name: str, result: dict[str, Any]) -> str:
+    """``name: value unit | baseline b (what) | ratio r (target t) | PASS/FAIL/-``."""
+    passed = result.get("passed")
+    verdict = "-" if passed is None else ("PASS" if passed else "FAIL")
+
+    def fmt(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    return (
+        f"{name}: {fmt(result.get('value'))} {result.get('unit', '')} | baseline "
+        f"{fmt(result.get('baseline'))} ({result.get('baseline_is', '')}) | ratio "
+        f"{fmt(result.get('ratio'))} (target {fmt(result.get('target'))}) | {verdict}"
+    )
+
+
+def all_passed(results: dict[str, Any]) -> bool:
+    """False when any benchmark reports ``passed: False``."""
+    return all(r.get("passed") is not False for r in results["benchmarks"].values())
 
 
 def benchmark_names(include_slow: bool = False) -> list[str]:

@@ -105,6 +105,12 @@ def dem_benchmark(quick: bool = False) -> dict[str, Any]:
         else bool(at_300 <= TARGET_MS_AT_300 and slope <= MAX_GROWTH_EXPONENT)
     )
     return {
+        "value": at_300 if at_300 is not None else ms[-1],
+        "unit": f"ms per step at {300 if at_300 is not None else counts[-1]} grains",
+        "baseline": TARGET_MS_AT_300,
+        "baseline_is": "issue-5 budget of 1 ms per step at 300 grains",
+        "ratio": None if at_300 is None else at_300 / TARGET_MS_AT_300,
+        "target": 1.0,
         "benchmark": "dem_step",
         "n_vertices": 30,
         "n_grains": counts,

@@ -29,6 +29,13 @@ def indentation_benchmark(quick: bool = False) -> dict[str, Any]:
         )
         wall = time.perf_counter() - t0
     return {
+        "value": wall,
+        "unit": "s wall (figures included)",
+        "baseline": MAIN_JOB_BUDGET_S,
+        "baseline_is": "the README's 60 s budget",
+        "ratio": wall / MAIN_JOB_BUDGET_S,
+        "target": 1.0,
+        "passed": wall <= MAIN_JOB_BUDGET_S,
         "config": "examples/indentation.toml" + (" (quick: 6 h simulated)" if quick else ""),
         "wall_time_s": wall,
         "budget_s": MAIN_JOB_BUDGET_S,
@@ -49,6 +56,13 @@ def section2_benchmark(quick: bool = False) -> dict[str, Any]:
     report = reproduce_section2(out, workers=2)
     wall = float(report["wall_time_s"])
     return {
+        "value": wall,
+        "unit": "s wall",
+        "baseline": SECTION2_BUDGET_S,
+        "baseline_is": "the 20 min budget of the whole of paper section 2",
+        "ratio": wall / SECTION2_BUDGET_S,
+        "target": 1.0,
+        "passed": wall <= SECTION2_BUDGET_S,
         "output": str(out),
         "wall_time_s": wall,
         "budget_s": SECTION2_BUDGET_S,

@@ -20,8 +20,15 @@ def best_time(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> flo
 
 
 def copy_bandwidth_bytes_per_s(n_bytes: int = 64 * 2**20) -> float:
-    """Memory bandwidth of a large array copy (read + write bytes per second)."""
-    src = np.ones(n_bytes // 8)
+    """Copy bandwidth (read + write bytes per second) of an array of ``n_bytes``.
+
+    Measure it on arrays of the benchmark's own size: an array that fits in cache copies
+    several times faster than the 64 MiB default, and a floor from the latter would be
+    unreachable for a small grid.
+    """
+    src = np.ones(max(n_bytes // 8, 1))
     dst = np.empty_like(src)
-    t = best_time(lambda: np.copyto(dst, src), repeat=5)
+    number = max(1, (64 * 2**20) // max(n_bytes, 1))  # small arrays: many copies per timing
+    np.copyto(dst, src)
+    t = best_time(lambda: np.copyto(dst, src), repeat=5, number=number)
     return 2.0 * src.nbytes / t

@@ -159,39 +159,46 @@ def _fused_step_2d_py(
     """
     n_phases, n0, n1 = eta.shape
     implicit = coupled and implicit_exchange
+    scale = -beta * dt
     for i in numba.prange(n0):
         largest = 0.0
-        for j in range(n1):
-            k = 0.0
-            tilt = 0.0
-            if coupled:
-                drive = solid_activity[i, j] - c[i, j]
-                k = k_diss if drive > 0.0 else k_prec
-                if not implicit:
-                    tilt = k * drive
-            else:
-                tilt = prescribed_tilt[i, j]
-            total = 0.0
-            weight = 0.0
-            for p in range(n_phases):
-                field = eta[p]
+        for p in range(n_phases):
+            field = eta[p]
+            target = eta_next[p]
+            for j in range(n1):
+                k = 0.0
+                tilt = 0.0
+                if coupled:
+                    drive = solid_activity[i, j] - c[i, j]
+                    k = k_diss if drive > 0.0 else k_prec
+                    if not implicit:
+                        tilt = k * drive
+                else:
+                    tilt = prescribed_tilt[i, j]
                 e = field[i, j]
                 lap = laplacian_at_2d(field, i, j, n0, n1, w_plus, w_minus, w_other)
                 one_minus = 1.0 - e
                 well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
                 rate = kappa * lap - well - tilt * 6.0 * e * one_minus
-                total += rate
-                weight += 6.0 * e * one_minus
-                if implicit:
-                    eta_next[p, i, j] = dt * rate
+                if p == 0:
+                    source[i, j] = scale * rate
                 else:
-                    eta_next[p, i, j] = e + dt * rate
+                    source[i, j] += scale * rate
+                if implicit:
+                    target[i, j] = dt * rate
+                    weight = 6.0 * e * one_minus
+                    if p == 0:
+                        reaction[i, j] = weight
+                        rate_factor[i, j] = k
+                    else:
+                        reaction[i, j] += weight
+                else:
+                    target[i, j] = e + dt * rate
                     largest = max(largest, abs(rate))
-            source[i, j] = -beta * dt * total
-            if implicit:
-                a = beta * dt * k * weight
+        if implicit:
+            for j in range(n1):
+                a = beta * dt * rate_factor[i, j] * reaction[i, j]
                 reaction[i, j] = a
-                rate_factor[i, j] = k
                 source[i, j] += a * solid_activity[i, j]
         row_max_rate[i] = largest
 
