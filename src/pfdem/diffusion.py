@@ -171,7 +171,7 @@ class DirectLUSolver(DiffusionSolver):
     Column ordering: MMD on AᵀA+A when the diffusive cells fill at least half of the grid,
     COLAMD otherwise. Measured with ``splu`` on the restricted systems (2 cores): on a
     packing-like map (κ_c = 0 in grains, 29 % diffusive cells, 256²) MMD(AᵀA+A) took 8.4 s to
-    factorise and 35 ms per solve against 0.07 s and 1.3 ms with COLAMD; on a fully diffusive
+    factorise and 35 ms per solve against 0.07 s and 1.7 ms with COLAMD; on a fully diffusive
     two-region map (256²) MMD(AᵀA+A) was 2.4× faster per solve (16 against 39 ms).
     """
 

@@ -68,9 +68,12 @@ def run_benchmarks(only: Sequence[str] | None = None, quick: bool = False) -> di
         raise ValueError(f"unknown benchmark(s) {unknown}; valid: {', '.join(_BENCHMARKS)}")
     import os
 
+    load_before = os.getloadavg()
     results = {name: _load(name)(quick=quick) for name in names}
     return {
         "machine": {
+            "load_average_before": [round(v, 2) for v in load_before],
+            "load_average_after": [round(v, 2) for v in os.getloadavg()],
             "cpu_count": os.cpu_count(),
             "python": platform.python_version(),
             "numpy": np.__version__,
