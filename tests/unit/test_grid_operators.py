@@ -70,3 +70,21 @@ def test_bad_grids_rejected():
         Grid((4, 4), spacing=0.0)
     with pytest.raises(ValueError, match="axisymmetric grid is 2D"):
         Grid((4, 4, 4), geometry="axisymmetric")
+
+
+def test_thread_policy_serial_below_threshold_and_restores(monkeypatch):
+    import numba
+
+    from pfdem import operators
+
+    assert operators.parallel_threads(operators.PARALLEL_MIN_CELLS - 1) == 1
+    monkeypatch.setattr(operators.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    assert operators.parallel_threads(10**7) == 1  # a saturated machine: one thread
+    monkeypatch.setattr(operators.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    idle = operators.parallel_threads(10**7)
+    assert 1 <= idle <= numba.config.NUMBA_NUM_THREADS
+    before = numba.get_num_threads()
+    monkeypatch.setattr(operators.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    with operators.kernel_threads(10**7) as chosen:
+        assert chosen == 1 == numba.get_num_threads()
+    assert numba.get_num_threads() == before

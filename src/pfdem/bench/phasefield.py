@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -23,7 +24,7 @@ from pfdem.bench.timing import best_time, copy_bandwidth_bytes_per_s
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
 from pfdem.grid import Grid
-from pfdem.operators import diffusion_matrix
+from pfdem.operators import diffusion_matrix, parallel_threads
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
 
 AC_FLOOR_TARGET = 3.0
@@ -37,6 +38,9 @@ AMG_OVER_LU_TARGET = 2.0
 
 DRIFT_TARGET = 1e-10
 """Relative drift of Σ V c allowed over the AMG steps (with a source)."""
+
+THREADS_TARGET = 1.1
+"""The thread policy's step time / one thread's allowed (never slower, within timing noise)."""
 
 AC_GROWTH_TARGET = 1.2
 """Largest fitted exponent of the Allen-Cahn step cost against the cell count."""
@@ -79,7 +83,8 @@ def _fused_step_seconds(model: PhaseFieldModel, repeat: int = 5) -> float:
 
 
 def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
-    """ms per fused 2D step (2 phases, coupled tilt, n²) against the memory-traffic floor.
+    """ms per fused 2D step (2 phases, coupled tilt, n²) against the memory-traffic floor,
+    and the thread policy (:func:`pfdem.operators.parallel_threads`) against one thread.
 
     The floor counts the bytes the step must move at least: read η (2 phases), c and a_s,
     write η¹ (2) and the source, i.e. 7 arrays of n² doubles, at the copy bandwidth measured
@@ -88,7 +93,17 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
     """
     n, phases = (256, 2) if quick else (512, 2)
     model = _coupled_model(n, phases)
-    t = _fused_step_seconds(model)
+    policy_times, single_times = [], []
+    for _ in range(3):  # alternate: the thread policy, then one thread
+        policy_times.append(_fused_step_seconds(model, repeat=3))
+        previous = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            single_times.append(_fused_step_seconds(model, repeat=3))
+        finally:
+            numba.set_num_threads(previous)
+    t = min(policy_times)
+    threads_over_single = t / min(single_times)
     moved = (2 * phases + 3) * n * n * 8
     bandwidth = copy_bandwidth_bytes_per_s(moved // 2)
     floor = moved / bandwidth
@@ -101,8 +116,12 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
         "baseline_is": "memory-traffic floor (7 arrays of n² doubles at the same-size copy rate)",
         "ratio": ratio,
         "target": AC_FLOOR_TARGET,
-        "passed": bool(ratio <= AC_FLOOR_TARGET),
+        "passed": bool(ratio <= AC_FLOOR_TARGET and threads_over_single <= THREADS_TARGET),
         "copy_bandwidth_GB_per_s": bandwidth / 1e9,
+        "threads_chosen": parallel_threads(n * n),
+        "policy_over_one_thread": threads_over_single,
+        "policy_over_one_thread_target": THREADS_TARGET,
+        "load_average_1min": os.getloadavg()[0],
     }
 
 

@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
-from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, laplacian_at_2d
+from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads, laplacian_at_2d
 from pfdem.phasefield.tilt import coupled_tilt
 
 ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit")
@@ -472,7 +472,6 @@ class PhaseFieldModel:
         self.eta += increment
 
     def _fused_step(self, dt: float) -> None:
-        p = self.params
         coupled = self.prescribed_tilt is None
         shape = self.grid.shape
         if self.prescribed_tilt is None:
@@ -486,6 +485,19 @@ class PhaseFieldModel:
         if self._eta_next.shape != self.eta.shape:
             self._eta_next = np.empty_like(self.eta)
         implicit = self._implicit_exchange
+        with kernel_threads(self.grid.size):
+            self._run_fused_kernels(dt, implicit, coupled, activity, prescribed)
+        self.eta, self._eta_next = self._eta_next, self.eta
+
+    def _run_fused_kernels(
+        self,
+        dt: float,
+        implicit: bool,
+        coupled: bool,
+        activity: NDArray[np.float64],
+        prescribed: NDArray[np.float64],
+    ) -> None:
+        p = self.params
         lap = self.laplacian
         self._step_kernel(
             self.eta,
@@ -525,7 +537,6 @@ class PhaseFieldModel:
         else:
             self.last_max_rate = float(self._row_max_rate.max())
             self.c = self.diffusion.step(self.c, dt, self._source)
-        self.eta, self._eta_next = self._eta_next, self.eta
 
     # -- checkpoint support -----------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
