@@ -21,7 +21,10 @@ The layer boundary a lies on a cell face for every n (n a multiple of 5), where 
 face average of :func:`pfdem.operators.diffusion_matrix` is the exact series resistance.
 The real :class:`~pfdem.diffusion.DiffusionSolver` is stepped to t = 1/λ, for every
 registered solver ("lu", "amg") and two schemes: backward Euler (θ = 1) with n²/16 steps
-(Δt ∝ Δx²) and Crank-Nicolson (θ = ½) with n/4 steps (Δt ∝ Δx). Error: relative L2,
+(Δt ∝ Δx²) and Crank-Nicolson (θ = ½) with n/4 steps (Δt ∝ Δx). AMG-CG runs at
+:data:`AMG_TOLERANCE` = 1e-12 rather than the run default 1e-8, so that both solvers solve
+the same linear systems and the case measures the discretisation alone (at 1e-8 the
+accumulated solver error shifts the n = 80 error by 1e-5 of itself). Error: relative L2,
 ``‖u_h - u‖_V / ‖u‖_V`` over the cell volumes, on n × n/2 grids, n = 20, 40, 80 (full adds 160).
 
 Thresholds: observed order ≥ 1.8 for every solver and scheme (issue 2); and, as a sanity bound
@@ -40,6 +43,9 @@ from scipy.optimize import brentq
 from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
 from pfdem.grid import Geometry, Grid
 from pfdem.verification.convergence import ORDER_THRESHOLD, CaseResult, convergence_record
+
+AMG_TOLERANCE = 1e-12
+"""CG tolerance of the AMG runs here (see the module docstring)."""
 
 INNER_DIFFUSIVITY = 1.0
 OUTER_DIFFUSIVITY = 0.1
@@ -135,7 +141,9 @@ def relative_l2_error(
     end_time = 1.0 / lam
     steps = cells * cells // 16 if theta == 1.0 else cells // 4
     dt = end_time / steps
-    solver: DiffusionSolver = make_diffusion_solver(solver_name, grid, theta=theta)
+    solver: DiffusionSolver = make_diffusion_solver(
+        solver_name, grid, theta=theta, amg_tolerance=AMG_TOLERANCE
+    )
     solver.set_diffusivity(diffusivity)
     u = initial
     for _ in range(steps):
