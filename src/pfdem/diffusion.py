@@ -9,7 +9,14 @@ with ``V`` the cell volumes, ``K`` the conservative diffusion matrix of
 ``θ = 1`` is backward Euler (L-stable; the default, since the pore/film contrast makes the
 problem very stiff), ``θ = 1/2`` Crank-Nicolson. Because ``1ᵀK = 0`` the scheme conserves
 ``Σ V u`` up to the linear solver's residual: exactly (round-off) for LU; for CG the residual's
-sum is put back on the cells where ``D > 0`` so the balance also holds to round-off.
+sum is put back on the diffusive cells so the balance also holds to round-off.
+
+Only the diffusive cells (those with at least one face of non-zero transmissibility, i.e.
+``D > 0`` on both sides) enter the linear system. Every other cell has a zero row and column in
+``K``, so its exact update is ``u¹ = u⁰ + Δs``: it is applied directly, which changes nothing in
+the solution or the balance but shrinks the system to the pore and film (about a fifth of the
+cells on a packing-like map). Krylov solves run with OpenBLAS capped at one thread
+(:mod:`pfdem.blas_threads`): the vectors are too short to gain from threads.
 
 Factorisations (LU) and hierarchies (AMG) are built once per diffusivity map and time step and
 reused; a small cache keeps the last few step sizes so that an occasional shortened step
@@ -27,6 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from pfdem.blas_threads import limited_blas_threads
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
@@ -53,15 +61,24 @@ class DiffusionSolver(ABC):
         self.theta = theta
         self.volumes = grid.cell_volumes.ravel()
         self._matrix: sp.csr_matrix | None = None
-        self._active: NDArray[np.bool_] | None = None
+        self._active_matrix: sp.csr_matrix | None = None
+        self._active_index: NDArray[np.intp] = np.arange(0)
         self._cache: OrderedDict[float, Any] = OrderedDict()
         self.factorisations = 0
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
         """Assemble ``K`` for a new diffusivity map (drops cached factorisations)."""
-        self._matrix = diffusion_matrix(self.grid, diffusivity)
-        self._active = (diffusivity > 0).ravel()
+        matrix = diffusion_matrix(self.grid, diffusivity)
+        self._matrix = matrix
+        self._active_index = np.flatnonzero(matrix.diagonal() != 0.0)
+        index = self._active_index
+        self._active_matrix = matrix[index][:, index].tocsr()
         self._cache.clear()
+
+    @property
+    def active_cells(self) -> int:
+        """Number of diffusive cells, i.e. the size of the linear system."""
+        return int(self._active_index.size)
 
     @property
     def matrix(self) -> sp.csr_matrix:
@@ -70,7 +87,11 @@ class DiffusionSolver(ABC):
         return self._matrix
 
     def _system(self, dt: float) -> sp.csr_matrix:
-        return (sp.diags(self.volumes) - (self.theta * dt) * self.matrix).tocsr()
+        """``V - θ Δt K`` on the diffusive cells."""
+        if self._active_matrix is None:
+            raise RuntimeError("set_diffusivity must be called before solving")
+        volumes = self.volumes[self._active_index]
+        return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
 
     def _prepared(self, dt: float) -> Any:
         if dt in self._cache:
@@ -88,36 +109,112 @@ class DiffusionSolver(ABC):
         u: NDArray[np.float64],
         dt: float,
         source_increment: NDArray[np.float64] | None = None,
+        reaction: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """Advance ``u`` by ``dt``; ``source_increment`` is ``∫ s dt`` over the step per cell."""
-        flat = u.ravel()
-        rhs = self.volumes * flat
-        if self.theta < 1.0:
-            rhs = rhs + (1.0 - self.theta) * dt * (self.matrix @ flat)
-        if source_increment is not None:
-            rhs = rhs + self.volumes * source_increment.ravel()
-        solution = self._solve(self._prepared(dt), rhs, dt)
-        if not np.all(np.isfinite(solution)):
-            raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
-        return solution.reshape(u.shape)
+        """Advance ``u`` by ``dt``; ``source_increment`` is ``∫ s dt`` over the step per cell.
+
+        With ``reaction`` (``a ≥ 0`` per cell, dimensionless) the step solves
+        ``(V(1 + a) - θΔt K) u¹ = V u⁰ + (1-θ)Δt K u⁰ + V Δs``, i.e. a linear sink
+        ``-a u¹/Δt`` taken at the end of the step. That system changes with ``a``: LU
+        factorises it for this step only; AMG reuses the cached hierarchy of ``a = 0`` as
+        the preconditioner (the sink only adds to the diagonal).
+        """
+        _ = self.matrix  # raises before the first set_diffusivity
+        flat_u = np.asarray(u, dtype=float).ravel()
+        if source_increment is None:
+            updated = flat_u.copy()
+        else:
+            updated = flat_u + np.asarray(source_increment, dtype=float).ravel()
+        flat_reaction = None if reaction is None else np.asarray(reaction, float).ravel()
+        index = self._active_index
+        if index.size:
+            volumes = self.volumes[index]
+            rhs = volumes * updated[index]
+            if self.theta < 1.0:
+                assert self._active_matrix is not None
+                rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
+            with limited_blas_threads(1):
+                if flat_reaction is None:
+                    solution = self._solve(self._prepared(dt), rhs, volumes)
+                else:
+                    assert self._active_matrix is not None
+                    mass = volumes * (1.0 + flat_reaction[index])
+                    system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
+                    solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
+            if not np.all(np.isfinite(solution)):
+                raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
+            if flat_reaction is not None:
+                # cells outside the system: (1 + a) u¹ = u⁰ + Δs
+                updated /= 1.0 + flat_reaction
+            updated[index] = solution
+        elif flat_reaction is not None:
+            updated /= 1.0 + flat_reaction
+        return updated.reshape(u.shape)
 
     @abstractmethod
     def _prepare(self, system: sp.csr_matrix) -> Any: ...
 
     @abstractmethod
-    def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]: ...
+    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any: ...
+
+    @abstractmethod
+    def _solve(
+        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Solve the prepared system; ``mass`` is its diagonal mass term (``V`` or ``V(1+a)``,
+        the column sums of the system, which fix the exact balance)."""
 
 
 class DirectLUSolver(DiffusionSolver):
-    """SuperLU factorisation (MMD on AᵀA+A ordering), reused for every step."""
+    """SuperLU factorisation, reused for every step.
+
+    Column ordering: MMD on AᵀA+A when the diffusive cells fill at least half of the grid,
+    COLAMD otherwise. Measured with ``splu`` on the restricted systems (2 cores): on a
+    packing-like map (κ_c = 0 in grains, 29 % diffusive cells, 256²) MMD(AᵀA+A) took 8.4 s to
+    factorise and 35 ms per solve against 0.07 s and 1.7 ms with COLAMD; on a fully diffusive
+    two-region map (256²) MMD(AᵀA+A) was 2.4× faster per solve (16 against 39 ms).
+    """
 
     name = "lu"
+    dense_fraction: ClassVar[float] = 0.5
+
+    @property
+    def ordering(self) -> str:
+        """The SuperLU column ordering used for the current map."""
+        share = self.active_cells / max(self.grid.size, 1)
+        return "MMD_AT_PLUS_A" if share >= self.dense_fraction else "COLAMD"
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
-        return spla.splu(system.tocsc(), permc_spec="MMD_AT_PLUS_A")
+        return spla.splu(system.tocsc(), permc_spec=self.ordering)
 
-    def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        return np.asarray(prepared.solve(rhs))
+    reactive_tolerance: ClassVar[float] = 1e-12
+
+    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
+        return system, self._prepared(dt)
+
+    def _solve(
+        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        if not isinstance(prepared, tuple):
+            return np.asarray(prepared.solve(rhs))
+        # The sink only adds V a ≥ 0 to the diagonal: CG preconditioned by the cached
+        # factorisation of a = 0 (eigenvalues of M⁻¹A in [1, 1 + max a]) costs a few
+        # back-substitutions instead of a new factorisation; the balance is then made exact.
+        system, factor = prepared
+        preconditioner = spla.LinearOperator(system.shape, matvec=factor.solve)
+        solution, info = spla.cg(
+            system,
+            rhs,
+            x0=factor.solve(rhs),
+            rtol=self.reactive_tolerance,
+            atol=0.0,
+            M=preconditioner,
+            maxiter=200,
+        )
+        if info != 0:
+            raise LinearSolverError(f"LU-preconditioned CG did not converge (info={info})")
+        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
+        return np.asarray(solution + shortfall / float(np.sum(mass)))
 
 
 class AMGSolver(DiffusionSolver):
@@ -125,7 +222,7 @@ class AMGSolver(DiffusionSolver):
 
     name = "amg"
 
-    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-12) -> None:
+    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-8) -> None:
         super().__init__(grid, theta)
         self.tolerance = tolerance
         self.last_iterations = 0
@@ -136,7 +233,12 @@ class AMGSolver(DiffusionSolver):
         hierarchy = pyamg.ruge_stuben_solver(system)
         return system, hierarchy.aspreconditioner(cycle="V")
 
-    def _solve(self, prepared: Any, rhs: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
+        return system, self._prepared(dt)[1]
+
+    def _solve(
+        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         system, preconditioner = prepared
         iterations = 0
 
@@ -144,11 +246,10 @@ class AMGSolver(DiffusionSolver):
             nonlocal iterations
             iterations += 1
 
-        x0 = rhs / self.volumes
         solution, info = spla.cg(
             system,
             rhs,
-            x0=x0,
+            x0=rhs / mass,
             rtol=self.tolerance,
             atol=0.0,
             M=preconditioner,
@@ -160,16 +261,14 @@ class AMGSolver(DiffusionSolver):
             raise LinearSolverError(
                 f"AMG-CG did not reach rtol={self.tolerance:g} in 500 iterations (info={info})"
             )
-        # Put the residual's mass back (1ᵀ M x = 1ᵀ rhs holds for the exact solution).
-        residual_mass = float(np.sum(rhs) - np.sum(system @ solution))
-        active = self._active if self._active is not None and self._active.any() else None
-        weights = self.volumes if active is None else np.where(active, self.volumes, 0.0)
-        solution = solution + residual_mass / float(np.sum(weights)) * (weights > 0)
-        return np.asarray(solution)
+        # Exact balance: 1ᵀK = 0 on the diffusive block, so the exact solution has
+        # Σ mass x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
+        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
+        return np.asarray(solution + shortfall / float(np.sum(mass)))
 
 
 def make_diffusion_solver(
-    name: str, grid: Grid, theta: float = 1.0, amg_tolerance: float = 1e-12
+    name: str, grid: Grid, theta: float = 1.0, amg_tolerance: float = 1e-8
 ) -> DiffusionSolver:
     """Build the solver registered under ``name`` (``"lu"`` or ``"amg"``)."""
     if name not in DiffusionSolver.registry:

@@ -19,6 +19,7 @@ def _map(grid: Grid) -> np.ndarray:
 @pytest.mark.parametrize("geometry", ["cartesian", "axisymmetric"])
 @pytest.mark.parametrize("theta", [1.0, 0.5])
 def test_conserves_mass_to_round_off(name, geometry, theta):
+    """At the default (loose, 1e-8) AMG tolerance too: the balance is corrected exactly."""
     grid = Grid((24, 20), geometry=geometry)  # type: ignore[arg-type]
     solver = make_diffusion_solver(name, grid, theta)
     solver.set_diffusivity(_map(grid))
@@ -35,7 +36,7 @@ def test_solvers_agree_and_factorise_once():
     u0 = np.random.default_rng(2).random(grid.shape)
     results = {}
     for name in DiffusionSolver.registry:
-        solver = make_diffusion_solver(name, grid)
+        solver = make_diffusion_solver(name, grid, amg_tolerance=1e-12)
         solver.set_diffusivity(_map(grid))
         u = u0
         for _ in range(5):
@@ -51,3 +52,81 @@ def test_solvers_agree_and_factorise_once():
 def test_unknown_solver():
     with pytest.raises(ValueError, match="valid: lu, amg"):
         make_diffusion_solver("gmres", Grid((4, 4)))
+
+
+@pytest.mark.parametrize("name", sorted(DiffusionSolver.registry))
+@pytest.mark.parametrize("theta", [1.0, 0.5])
+def test_restricted_system_matches_the_full_one(name, theta):
+    """Only diffusive cells are solved for; the rest keep u + source exactly."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from pfdem.operators import diffusion_matrix
+
+    grid = Grid((30, 22), geometry="axisymmetric")
+    rng = np.random.default_rng(3)
+    diffusivity = np.where(rng.random(grid.shape) > 0.6, 50.0, 0.0)
+    diffusivity[:10] = 0.0  # a "grain" block of zero diffusivity
+    u = rng.random(grid.shape)
+    source = rng.normal(size=grid.shape) * 1e-2
+    solver = make_diffusion_solver(name, grid, theta, amg_tolerance=1e-12)
+    solver.set_diffusivity(diffusivity)
+    matrix = diffusion_matrix(grid, diffusivity)
+    dt = 0.9
+    volumes = grid.cell_volumes.ravel()
+    full = sp.diags(volumes) - theta * dt * matrix
+    rhs = volumes * (u.ravel() + source.ravel()) + (1 - theta) * dt * (matrix @ u.ravel())
+    expected = spla.spsolve(full.tocsc(), rhs).reshape(grid.shape)
+    got = solver.step(u, dt, source)
+    isolated = np.abs(matrix.diagonal()) == 0
+    assert solver.active_cells == int((~isolated).sum()) < grid.size // 2
+    np.testing.assert_array_equal(got.ravel()[isolated], (u + source).ravel()[isolated])
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_blas_threads_are_limited_and_restored():
+    from pfdem.blas_threads import blas_thread_counts, limited_blas_threads
+
+    before = blas_thread_counts()
+    with limited_blas_threads(1):
+        assert all(n == 1 for n in blas_thread_counts())
+    assert blas_thread_counts() == before
+    with pytest.raises(ValueError, match="n_threads"), limited_blas_threads(0):
+        pass
+
+
+@pytest.mark.parametrize("name", sorted(DiffusionSolver.registry))
+def test_reactive_step_matches_direct_solve_and_balances(name):
+    """(V(1+a) - Δt K) u¹ = V(u⁰ + Δs): a direct solve, and Σ V((1+a)u¹ - u⁰ - Δs) = 0."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from pfdem.operators import diffusion_matrix
+
+    grid = Grid((26, 18), geometry="axisymmetric")
+    rng = np.random.default_rng(5)
+    diffusivity = np.where(rng.random(grid.shape) > 0.3, 20.0, 0.0)
+    reaction = np.where(rng.random(grid.shape) > 0.7, 5.0 * rng.random(grid.shape), 0.0)
+    u = rng.random(grid.shape)
+    source = rng.normal(size=grid.shape) * 1e-2
+    solver = make_diffusion_solver(name, grid, amg_tolerance=1e-12)
+    solver.set_diffusivity(diffusivity)
+    solver.step(u, 0.4)  # the a = 0 system is cached first (AMG's preconditioner)
+    got = solver.step(u, 0.4, source, reaction=reaction)
+    volumes = grid.cell_volumes.ravel()
+    system = sp.diags(volumes * (1 + reaction.ravel())) - 0.4 * diffusion_matrix(grid, diffusivity)
+    expected = spla.spsolve(system.tocsc(), volumes * (u + source).ravel())
+    np.testing.assert_allclose(got.ravel(), expected, rtol=1e-9, atol=1e-11)
+    balance = np.sum(volumes * ((1 + reaction.ravel()) * got.ravel() - (u + source).ravel()))
+    assert abs(balance) < 1e-12 * np.sum(volumes * u.ravel())
+
+
+def test_lu_ordering_follows_the_diffusive_share():
+    grid = Grid((20, 20))
+    solver = make_diffusion_solver("lu", grid)
+    solver.set_diffusivity(np.ones(grid.shape))
+    assert solver.ordering == "MMD_AT_PLUS_A"  # type: ignore[attr-defined]
+    sparse = np.zeros(grid.shape)
+    sparse[:5] = 1.0
+    solver.set_diffusivity(sparse)
+    assert solver.ordering == "COLAMD"  # type: ignore[attr-defined]

@@ -80,6 +80,14 @@ class NumericsSection(Section):
         ge=0.5,
         le=1.0,
     )
+    allen_cahn_scheme: str = param(
+        "explicit",
+        doc=(
+            "Allen-Cahn time scheme: explicit (forward Euler) or semi_implicit (local eta-c "
+            "exchange at the end of the step, drops its term from the stability limit)"
+        ),
+        choices=("explicit", "semi_implicit"),
+    )
     stability_safety: float = param(
         0.8, doc="fraction of the explicit Allen-Cahn stability limit used as step", gt=0.0, le=1.0
     )
@@ -88,7 +96,13 @@ class NumericsSection(Section):
         0.05, doc="accuracy limit: largest change of any eta in one step", gt=0.0, le=0.5
     )
     amg_tolerance: float = param(
-        1e-12, doc="relative residual tolerance of the AMG-preconditioned CG", gt=0.0, lt=1e-3
+        1e-8,
+        doc=(
+            "relative residual tolerance of the AMG-preconditioned CG (the solute balance is "
+            "made exact after the solve, whatever the tolerance)"
+        ),
+        gt=0.0,
+        lt=1e-3,
     )
 
 
