@@ -1,6 +1,6 @@
 """Discrete elements: rigid polygonal grains with a volume-based contact law (docs/dem.md).
 
-Pipeline of a step: :func:`candidate_pairs` → :func:`pair_overlaps` (overlap geometry) →
+Pipeline of a step: :func:`candidate_pairs` → :func:`pair_overlaps` (overlap regions) →
 :func:`contact_forces` (normal and tangential laws) → :func:`kick_drift` / :func:`kick`
 (integration); :func:`relax_to_equilibrium` adds the stop criteria.
 """
@@ -26,7 +26,14 @@ from pfdem.dem.laws import (
     potential_normal_force,
     volumetric_normal_force,
 )
-from pfdem.dem.overlap import OverlapGeometry, overlap_geometry, overlap_polygons, pair_overlaps
+from pfdem.dem.overlap_stage import pair_overlaps
+from pfdem.dem.pair_geometry import (
+    OverlapGeometry,
+    overlap_geometry,
+    overlap_polygons,
+    overlap_regions,
+    region_polygons,
+)
 from pfdem.dem.polygon import MassProperties, Polygon, convex_decomposition, regular_polygon
 from pfdem.dem.system import Contact, DEMSystem, EnergyBudget, RigidDisplacement, Stages
 
@@ -57,9 +64,11 @@ __all__ = [
     "normal_damping_force",
     "overlap_geometry",
     "overlap_polygons",
+    "overlap_regions",
     "pair_overlaps",
     "plate",
     "potential_normal_force",
+    "region_polygons",
     "regular_polygon",
     "relax_to_equilibrium",
     "volumetric_normal_force",

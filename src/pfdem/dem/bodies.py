@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pfdem.dem.errors import DEMInputError, require_non_negative, require_positive
-from pfdem.dem.overlap import pack_pieces
+from pfdem.dem.pieces import pack_pieces, piece_edge_neighbors
 from pfdem.dem.polygon import Polygon
 
 __all__ = ["DOF_NAMES", "Body", "BodyArrays", "pack_bodies", "plate", "update_world_geometry"]
@@ -67,6 +67,9 @@ class Body:
         μ of this body; a contact uses the smaller of the two bodies' μ. ``None``: the law's μ.
     name : str
         Label used in reports.
+    wall : bool
+        True for walls, plates and pistons: their contacts use the law's ``k_n_wall`` and they
+        are left out of the grain statistics (coordination, fabric).
     """
 
     polygon: Polygon
@@ -78,6 +81,7 @@ class Body:
     applied_torque: float = 0.0
     friction_coefficient: float | None = None
     name: str = ""
+    wall: bool = False
 
     def __post_init__(self) -> None:
         poly = self.polygon if isinstance(self.polygon, Polygon) else Polygon(self.polygon)
@@ -126,7 +130,7 @@ def plate(
     friction_coefficient: float | None = None,
     name: str = "plate",
 ) -> Body:
-    """A rectangular plate or wall [x_min, x_max] x [y_min, y_max] (m).
+    """A rectangular plate or wall [x_min, x_max] x [y_min, y_max] (m), a wall body.
 
     Fixed by default; give ``velocity`` for a moving plate, or unblock a dof (e.g.
     ``blocked_dofs=("x", "rotation")``), give ``density`` and ``applied_force`` for a
@@ -146,6 +150,7 @@ def plate(
         applied_force=applied_force,
         friction_coefficient=friction_coefficient,
         name=name,
+        wall=True,
     )
 
 
@@ -177,6 +182,14 @@ class BodyArrays:
         μ per body.
     fixed : [n]
         True for bodies that never move.
+    wall : [n]
+        True for wall bodies.
+    edge_neighbor : [n_vertices_total]
+        Piece across each piece edge (-1 on a body boundary), :func:`piece_edge_neighbors`.
+    max_piece_vertices : int
+        Largest piece vertex count.
+    max_pieces_per_body : int
+        Largest piece count of a body (the region-code stride).
     """
 
     local_x: FloatArray
@@ -196,7 +209,10 @@ class BodyArrays:
     radius: FloatArray
     friction: FloatArray
     fixed: NDArray[np.bool_]
+    wall: NDArray[np.bool_]
+    edge_neighbor: IntArray
     max_piece_vertices: int
+    max_pieces_per_body: int
 
 
 def pack_bodies(bodies: Sequence[Body], thickness: float, default_friction: float) -> BodyArrays:
@@ -228,6 +244,7 @@ def pack_bodies(bodies: Sequence[Body], thickness: float, default_friction: floa
             piece_body.append(b)
         body_piece_start.append(len(pieces))
     lx, ly, start, pcx, pcy, pr = pack_pieces(pieces)
+    piece_body_arr = np.asarray(piece_body, dtype=np.int64)
     free = np.ones((n, 3))
     for b, body in enumerate(bodies):
         for d in body.blocked_dofs:
@@ -244,7 +261,7 @@ def pack_bodies(bodies: Sequence[Body], thickness: float, default_friction: floa
         local_x=lx,
         local_y=ly,
         piece_start=start,
-        piece_body=np.asarray(piece_body, dtype=np.int64),
+        piece_body=piece_body_arr,
         body_piece_start=np.asarray(body_piece_start, dtype=np.int64),
         piece_local_cx=pcx,
         piece_local_cy=pcy,
@@ -258,7 +275,10 @@ def pack_bodies(bodies: Sequence[Body], thickness: float, default_friction: floa
         radius=radius,
         friction=friction,
         fixed=np.array([b.is_fixed for b in bodies], dtype=np.bool_),
+        wall=np.array([b.wall for b in bodies], dtype=np.bool_),
+        edge_neighbor=piece_edge_neighbors(pieces, piece_body_arr),
         max_piece_vertices=int(np.diff(start).max()),
+        max_pieces_per_body=int(np.diff(np.asarray(body_piece_start)).max()),
     )
 
 

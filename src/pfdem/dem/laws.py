@@ -8,8 +8,10 @@ Normal law (volume based, after van der Haven et al. 2023, Feng 2023; Yade's vol
 
 directed along :math:`\mathbf{n} = -\mathbf{S}/|\mathbf{S}|` (from body i to body j), with
 :math:`\mathbf{S} = \partial A/\partial\mathbf{u}_j` the overlap-area gradient (perpendicular to
-the chord of a convex pair, see :mod:`pfdem.dem.overlap`), applied at the overlap centroid
-:math:`\mathbf{x}_o`. Against a flat face (plate, wall) it is the exact gradient of
+the chord of a convex pair, see :mod:`pfdem.dem.regions`), applied at the overlap centroid
+:math:`\mathbf{x}_o`; each connected overlap region of a pair is its own contact with its own
+A, n and x_o. :math:`k_n` is the grain–grain stiffness; a pair with a wall body uses
+``k_n_wall`` when given. Against a flat face (plate, wall) it is the exact gradient of
 :math:`U = k_n t \int_O d\, dA` (d: depth below the face), hence conservative there.
 
 The alternative ``"potential"`` model derives the force from
@@ -71,12 +73,12 @@ CONTACT_COLUMNS = (
 
 @dataclass(frozen=True)
 class ContactLaw:
-    """Parameters of the contact law (one set for all pairs; μ may be lowered per body).
+    """Parameters of the contact law (μ may be lowered per body; k_n differs for walls).
 
     Parameters
     ----------
     k_n : float
-        Volumetric normal stiffness (N/m³): F_n = k_n V.
+        Volumetric normal stiffness (N/m³) of grain–grain contacts: F_n = k_n V.
     friction_coefficient : float
         Coulomb coefficient μ (-), >= 0. 0 disables friction.
     k_t : float
@@ -93,6 +95,9 @@ class ContactLaw:
         ``"volumetric"`` model, exactly conservative against a flat face) or on the line of
         action of ∇A (the default of the ``"potential"`` model, which it makes exactly
         conservative). See docs/dem.md.
+    k_n_wall : float, optional
+        Volumetric normal stiffness (N/m³) of contacts with a wall body (``Body(wall=True)``,
+        e.g. :func:`~pfdem.dem.bodies.plate`); ``None``: ``k_n``.
     """
 
     k_n: float
@@ -102,12 +107,15 @@ class ContactLaw:
     normal_model: NormalModel = "volumetric"
     reference_chord_length: float | None = None
     contact_point: ContactPoint | None = None
+    k_n_wall: float | None = None
 
     def __post_init__(self) -> None:
         if self.contact_point is None:
             default = "overlap_centroid" if self.normal_model == "volumetric" else "line_of_action"
             object.__setattr__(self, "contact_point", default)
         require_positive("stiffness k_n", self.k_n, "N/m^3")
+        if self.k_n_wall is not None:
+            require_positive("stiffness k_n_wall", self.k_n_wall, "N/m^3")
         mu = require_non_negative("friction_coefficient", self.friction_coefficient)
         require_non_negative("tangential stiffness k_t", self.k_t, "N/m")
         if mu > 0.0 and self.k_t <= 0.0:
@@ -132,8 +140,13 @@ class ContactLaw:
                 f"got {self.contact_point!r}"
             )
 
+    @property
+    def max_stiffness(self) -> float:
+        """The larger of k_n and k_n_wall (N/m³), for the stable time step."""
+        return max(self.k_n, self.k_n_wall or self.k_n)
+
     def as_array(self, thickness: float) -> FloatArray:
-        """Packed parameters for the kernels: [k_n, t, k_t, ζ, ℓ, model, point]."""
+        """Packed parameters for the kernels: [k_n, t, k_t, ζ, ℓ, model, point, k_n_wall]."""
         return np.array(
             [
                 self.k_n,
@@ -143,6 +156,7 @@ class ContactLaw:
                 self.reference_chord_length or 1.0,
                 0.0 if self.normal_model == "volumetric" else 1.0,
                 0.0 if self.contact_point == "line_of_action" else 1.0,
+                self.k_n if self.k_n_wall is None else self.k_n_wall,
             ]
         )
 
@@ -191,12 +205,14 @@ def coulomb_friction(
 @nb.njit(cache=True)
 def contact_forces(
     pairs: IntArray,
+    region_keys: IntArray,
     geometry: FloatArray,
     position: FloatArray,
     velocity: FloatArray,
     angular_velocity: FloatArray,
     inv_mass: FloatArray,
     body_friction: FloatArray,
+    body_wall: NDArray[np.bool_],
     previous_keys: IntArray,
     previous_tangential: FloatArray,
     params: FloatArray,
@@ -204,21 +220,25 @@ def contact_forces(
     body_force: FloatArray,
     body_torque: FloatArray,
 ) -> tuple[IntArray, IntArray, FloatArray]:
-    """Normal and tangential forces of all overlapping candidate pairs (the law stage).
+    """Normal and tangential forces of all overlap regions (the law stage).
 
     Parameters
     ----------
     pairs : ndarray, shape (k, 2)
-        Candidate pairs (i, j), i < j.
+        Body pair (i, j), i < j, of each overlap region.
+    region_keys : ndarray, shape (k,)
+        Sorted contact keys of the regions (:func:`~pfdem.dem.overlap_stage.pair_overlaps`).
     geometry : ndarray, shape (k, 6)
-        [A, ∫x dA, ∫y dA, S_x, S_y, M] per pair (see :func:`~pfdem.dem.overlap.body_pair_overlap`).
+        [A, ∫x dA, ∫y dA, S_x, S_y, M] per region (:func:`~pfdem.dem.regions.pair_regions`).
     position, velocity : ndarray, shape (n, 2)
         Body centroids (m) and velocities (m/s).
     angular_velocity, inv_mass, body_friction : ndarray, shape (n,)
         ω (rad/s), 1/m (1/kg, 0 for bodies whose translation is blocked), μ per body.
+    body_wall : ndarray, shape (n,)
+        True for wall bodies (their contacts use k_n_wall).
     previous_keys, previous_tangential : ndarray, shape (m_old,)
-        Sorted keys i n + j of the last step's contacts and their f_t (N).
-    params : ndarray, shape (7,)
+        Sorted keys of the last step's contacts and their f_t (N).
+    params : ndarray, shape (8,)
         :meth:`ContactLaw.as_array`.
     time_step : float
         Δt (s).
@@ -228,14 +248,14 @@ def contact_forces(
     Returns
     -------
     keys : ndarray, shape (m,)
-        Sorted contact keys i n + j.
+        Sorted contact keys of the regions with A > 0.
     ij : ndarray, shape (m, 2)
         Body pairs of the contacts.
     data : ndarray, shape (m, len(CONTACT_COLUMNS))
         Per-contact geometry and forces, columns :data:`CONTACT_COLUMNS`.
     """
-    n = position.shape[0]
-    k_n, thick, k_t, zeta, ref_chord = params[0], params[1], params[2], params[3], params[4]
+    k_n_grain, k_n_wall = params[0], params[7]
+    thick, k_t, zeta, ref_chord = params[1], params[2], params[3], params[4]
     potential_model = params[5] > 0.5
     at_centroid = params[6] > 0.5
     body_force[:] = 0.0
@@ -253,6 +273,7 @@ def contact_forces(
         if not area > 0.0:
             continue
         i, j = pairs[c, 0], pairs[c, 1]
+        k_n = k_n_wall if (body_wall[i] or body_wall[j]) else k_n_grain
         ocx = geometry[c, 1] / area
         ocy = geometry[c, 2] / area
         sx, sy, mom = geometry[c, 3], geometry[c, 4], geometry[c, 5]
@@ -297,7 +318,7 @@ def contact_forces(
                 f_n += normal_damping_force(zeta, 1.0 / inv_m, k_eff, vrx * nx + vry * ny)
             if f_n < 0.0:
                 f_n = 0.0
-        key = i * n + j
+        key = region_keys[c]
         f_t = 0.0
         mu = min(body_friction[i], body_friction[j])
         if mu > 0.0:

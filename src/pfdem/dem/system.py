@@ -36,7 +36,8 @@ from pfdem.dem.broad_phase import candidate_pairs
 from pfdem.dem.errors import DEMInputError, require_in_range, require_positive
 from pfdem.dem.integrator import critical_time_step, kick, kick_drift
 from pfdem.dem.laws import ContactLaw, contact_forces
-from pfdem.dem.overlap import overlap_polygons, pair_overlaps
+from pfdem.dem.overlap_stage import pair_overlaps
+from pfdem.dem.pair_geometry import region_polygons
 from pfdem.dem.polygon import Polygon
 
 __all__ = ["Contact", "DEMSystem", "EnergyBudget", "RigidDisplacement", "Stages"]
@@ -55,12 +56,13 @@ class Stages:
         (box_min, box_max, skip_fixed) -> pairs (k, 2);
         :func:`pfdem.dem.broad_phase.candidate_pairs`.
     overlap_geometry : callable
-        (pairs, vx, vy, piece_start, piece_cx, piece_cy, piece_r, body_piece_start, position,
-        capacity) -> geometry (k, 6); :func:`pfdem.dem.overlap.pair_overlaps`.
+        (pairs, vx, vy, piece_start, piece_cx, piece_cy, piece_r, edge_neighbor,
+        body_piece_start, code_stride, position, capacity) -> (ij, keys, geometry), one row
+        per overlap region; :func:`pfdem.dem.overlap_stage.pair_overlaps`.
     normal_law : callable
-        (pairs, geometry, position, velocity, omega, inv_mass, friction, previous_keys,
-        previous_tangential, params, dt, body_force, body_torque) -> (keys, ij, data);
-        :func:`pfdem.dem.laws.contact_forces`.
+        (ij, keys, geometry, position, velocity, omega, inv_mass, friction, wall,
+        previous_keys, previous_tangential, params, dt, body_force, body_torque) ->
+        (keys, ij, data); :func:`pfdem.dem.laws.contact_forces`.
     integrate_drift, integrate_kick : callable
         :func:`pfdem.dem.integrator.kick_drift` and :func:`pfdem.dem.integrator.kick`.
     """
@@ -106,7 +108,10 @@ class Contact:
     chord_length : float
         |∂A/∂u| (m), the contact width of a convex pair.
     overlap_polygons : list of ndarray, each shape (m, 2)
-        The overlap as disjoint convex polygons (m).
+        The overlap region as disjoint convex polygons (m).
+    region_code : int
+        Label of the overlap region within the pair (:mod:`pfdem.dem.regions`); 0 for a pair
+        of convex bodies.
     """
 
     body_i: int
@@ -121,6 +126,7 @@ class Contact:
     overlap_centroid: FloatArray
     chord_length: float
     overlap_polygons: list[FloatArray] = field(repr=False)
+    region_code: int = 0
 
 
 @dataclass(frozen=True)
@@ -222,7 +228,7 @@ class DEMSystem:
                 factor = max(1.0, 2.0 * float(a.radius.max()) / law.reference_chord_length)
             safety = require_in_range("time_step_safety", time_step_safety, 1e-9, 1.0)
             dt_crit = critical_time_step(
-                a.mass, a.inertia, a.radius, a.free, law.k_n, self.thickness, factor
+                a.mass, a.inertia, a.radius, a.free, law.max_stiffness, self.thickness, factor
             )
             time_step = safety * dt_crit if math.isfinite(dt_crit) else 1.0
         self.time_step = require_positive("time_step", time_step, "s")
@@ -253,13 +259,15 @@ class DEMSystem:
             self._piece_cx, self._piece_cy, self._box_min, self._box_max,
         )  # fmt: skip
         pairs = st.candidate_pairs(self._box_min, self._box_max, a.fixed)
-        geometry = st.overlap_geometry(
+        region_ij, region_keys, geometry = st.overlap_geometry(
             pairs, self._world_x, self._world_y, a.piece_start, self._piece_cx, self._piece_cy,
-            a.piece_radius, a.body_piece_start, self.position, self._capacity,
+            a.piece_radius, a.edge_neighbor, a.body_piece_start, a.max_pieces_per_body,
+            self.position, self._capacity,
         )  # fmt: skip
         keys, ij, data = st.normal_law(
-            pairs, geometry, self.position, self.velocity, self.angular_velocity, a.inv_mass,
-            a.friction, self._keys, self._data[:, 8].copy(), self._params,
+            region_ij, region_keys, geometry, self.position, self.velocity,
+            self.angular_velocity, a.inv_mass, a.friction, a.wall, self._keys,
+            self._data[:, 8].copy(), self._params,
             self.time_step if friction_time_step is None else friction_time_step,
             self.contact_force, self.contact_torque,
         )  # fmt: skip
@@ -344,18 +352,26 @@ class DEMSystem:
         return out
 
     def contacts(self, with_polygons: bool = True) -> list[Contact]:
-        """Contacts of the last step, with overlap polygons unless ``with_polygons`` is False."""
+        """Contacts of the last step, one per overlap region (a pair may have several).
+
+        With overlap polygons unless ``with_polygons`` is False.
+        """
         out = []
+        stride = self.arrays.max_pieces_per_body
+        pair_polygons: dict[tuple[int, int], dict[int, list[FloatArray]]] = {}
         for c in range(self._data.shape[0]):
             i, j = int(self._ij[c, 0]), int(self._ij[c, 1])
+            code = int(self._keys[c] % (stride * stride))
             d = self._data[c]
             n = d[3:5].copy()
             t = np.array([-n[1], n[0]])
-            polys = (
-                overlap_polygons(self._world_pieces(i), self._world_pieces(j))
-                if with_polygons
-                else []
-            )
+            polys: list[FloatArray] = []
+            if with_polygons:
+                if (i, j) not in pair_polygons:
+                    pair_polygons[(i, j)] = region_polygons(
+                        self._world_pieces(i), self._world_pieces(j), stride
+                    )
+                polys = pair_polygons[(i, j)].get(code, [])
             out.append(
                 Contact(
                     body_i=i,
@@ -370,6 +386,7 @@ class DEMSystem:
                     overlap_centroid=d[1:3].copy(),
                     chord_length=float(d[9]),
                     overlap_polygons=polys,
+                    region_code=code,
                 )
             )
         return out
