@@ -17,6 +17,8 @@ from pfdem.dem.equilibrium import (
     relax_to_equilibrium,
 )
 from pfdem.dem.errors import DEMInputError
+from pfdem.dem.fabric import PackingFabric, packing_fabric
+from pfdem.dem.generator import GeneratedPacking, PackingSpec, generate_packing
 from pfdem.dem.integrator import critical_time_step, kick, kick_drift
 from pfdem.dem.laws import (
     ContactLaw,
@@ -36,6 +38,7 @@ from pfdem.dem.pair_geometry import (
 )
 from pfdem.dem.polygon import MassProperties, Polygon, convex_decomposition, regular_polygon
 from pfdem.dem.system import Contact, DEMSystem, EnergyBudget, RigidDisplacement, Stages
+from pfdem.dem.vtk_output import write_dem_vtk, write_pvd
 
 __all__ = [
     "DOF_NAMES",
@@ -48,8 +51,11 @@ __all__ = [
     "EquilibriumError",
     "EquilibriumResult",
     "EquilibriumStatus",
+    "GeneratedPacking",
     "MassProperties",
     "OverlapGeometry",
+    "PackingFabric",
+    "PackingSpec",
     "Polygon",
     "RigidDisplacement",
     "Stages",
@@ -59,12 +65,14 @@ __all__ = [
     "coulomb_friction",
     "critical_time_step",
     "force_window_satisfied",
+    "generate_packing",
     "kick",
     "kick_drift",
     "normal_damping_force",
     "overlap_geometry",
     "overlap_polygons",
     "overlap_regions",
+    "packing_fabric",
     "pair_overlaps",
     "plate",
     "potential_normal_force",
@@ -72,4 +80,6 @@ __all__ = [
     "regular_polygon",
     "relax_to_equilibrium",
     "volumetric_normal_force",
+    "write_dem_vtk",
+    "write_pvd",
 ]

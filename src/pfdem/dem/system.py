@@ -294,6 +294,62 @@ class DEMSystem:
         for _ in range(int(n_steps)):
             self.step()
 
+    # --- checkpoint ----------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """The dynamic state (arrays and scalars) from which :meth:`load_state_dict` resumes.
+
+        Bodies, law and time step are configuration: a system rebuilt from the same inputs
+        and given this state continues bit for bit.
+        """
+        return {
+            "position": self.position.copy(),
+            "rotation": self.rotation.copy(),
+            "velocity": self.velocity.copy(),
+            "angular_velocity": self.angular_velocity.copy(),
+            "acceleration": self.acceleration.copy(),
+            "contact_force": self.contact_force.copy(),
+            "contact_torque": self.contact_torque.copy(),
+            "applied": self._applied.copy(),
+            "contact_keys": self._keys.copy(),
+            "contact_ij": self._ij.copy(),
+            "contact_data": self._data.copy(),
+            "residual": np.array([self._residual[0], float(self._residual[1])]),
+            "time": self.time,
+            "iteration": self.iteration,
+            "time_step": self.time_step,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`state_dict` taken from a system with the same bodies and law."""
+        n = self.n_bodies
+        position = np.array(state["position"], dtype=np.float64)
+        if position.shape != (n, 2):
+            raise DEMInputError(
+                f"state position must have shape ({n}, 2) for this system, got {position.shape}"
+            )
+        self.position = position
+        self.rotation = np.array(state["rotation"], dtype=np.float64)
+        self.velocity = np.array(state["velocity"], dtype=np.float64)
+        self.angular_velocity = np.array(state["angular_velocity"], dtype=np.float64)
+        self.acceleration = np.array(state["acceleration"], dtype=np.float64)
+        self.contact_force = np.array(state["contact_force"], dtype=np.float64)
+        self.contact_torque = np.array(state["contact_torque"], dtype=np.float64)
+        self._applied = np.array(state["applied"], dtype=np.float64)
+        self._keys = np.array(state["contact_keys"], dtype=np.int64)
+        self._ij = np.array(state["contact_ij"], dtype=np.int64).reshape(-1, 2)
+        self._data = np.array(state["contact_data"], dtype=np.float64).reshape(-1, 11)
+        residual = np.asarray(state["residual"], dtype=np.float64)
+        self._residual = (float(residual[0]), int(residual[1]))
+        self.time = float(state["time"])
+        self.iteration = int(state["iteration"])
+        self.time_step = float(state["time_step"])
+        a = self.arrays
+        update_world_geometry(
+            a.local_x, a.local_y, a.piece_start, a.body_piece_start, a.piece_local_cx,
+            a.piece_local_cy, self.position, self.rotation, self._world_x, self._world_y,
+            self._piece_cx, self._piece_cy, self._box_min, self._box_max,
+        )  # fmt: skip
+
     # --- loads ---------------------------------------------------------------------------------
     def set_applied_load(self, body: int, force: ArrayLike, torque: float = 0.0) -> None:
         """Replace the applied force (N) and torque (N m) of ``body``."""
