@@ -11,6 +11,7 @@ from pfdem.io.run_folder import FIGURES_DIR, META_FILE
 _FIGURE_MODULES = {
     "grain_on_plate": "pfdem.plots.grain_on_plate",
     "indentation": "pfdem.plots.indentation",
+    "packing": "pfdem.plots.packing",
     "planar_front": "pfdem.plots.planar_front",
 }
 

@@ -16,6 +16,7 @@ if TYPE_CHECKING:
 _MODULES: dict[str, str] = {
     "grain_on_plate": "pfdem.scenarios.grain_on_plate",
     "indentation": "pfdem.scenarios.indentation",
+    "packing": "pfdem.scenarios.packing",
     "planar_front": "pfdem.scenarios.planar_front",
 }
 

@@ -1,0 +1,141 @@
+"""Figures of a packing run (issue 9), drawn from its run folder only.
+
+- ``axial_strain.png``: axial strain ε(t) with the Spiers fit ε = ((n+1) k t)^{1/(n+1)};
+- ``porosity.png``: porosity vs time;
+- ``contact_pressure.png``: mean, median and 10–90 % band of the contact pressures vs time,
+  with the contact width (median) on a second axis;
+- ``coordination.png``: coordination number and pore supersaturation vs time;
+- ``packing.png``: η_j = ½ outlines of the grains at the first and last snapshots, walls;
+- ``movie.gif``: Σ η and c of every snapshot (Pillow writer).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from pfdem.io.run_folder import FIGURES_DIR, RunFolder
+from pfdem.plots.style import new_figure, save
+
+DAY = 86400.0
+
+
+def _strain(ax: Any, t: Any, series: Any, summary: Any) -> None:
+    ax.plot(t / DAY, 100 * series["axial_strain"], "o", ms=3, label="simulated")
+    if "spiers_n" in summary:
+        n, k = summary["spiers_n"], summary["spiers_k_per_s"]
+        tt = np.linspace(t[1] if t.size > 1 else t[0], t[-1], 200)
+        label = f"Spiers fit, n+1 = {n + 1:.2f}, R² = {summary['spiers_r2']:.4f}"
+        ax.plot(tt / DAY, 100 * ((n + 1) * k * tt) ** (1 / (n + 1)), "k--", label=label)
+    ax.set_xlabel("time [day]")
+    ax.set_ylabel("axial strain [%]")
+    ax.legend()
+
+
+def _movie(folder: RunFolder, path: Path) -> Path | None:
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    snapshots = folder.snapshot_paths()
+    if not snapshots:
+        return None
+    frames = []
+    for p in snapshots:
+        with xr.open_dataset(p) as ds:
+            eta = ds["eta"].values.sum(axis=0).T
+            x, y = ds["x_m"].values * 1e6, ds["y_m"].values * 1e6
+            frames.append((ds.attrs.get("time_s", 0.0), eta, ds["c"].values.T, x, y))
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(8, 4))
+    _, eta, c, x, y = frames[0]
+    ext = (x[0], x[-1], y[0], y[-1])
+    im0 = a0.imshow(eta, origin="lower", extent=ext, vmin=0, vmax=1, cmap="gray_r")
+    lo = min(float(f[2].min()) for f in frames)
+    hi = max(float(f[2].max()) for f in frames)
+    im1 = a1.imshow(c, origin="lower", extent=ext, vmin=lo, vmax=hi, cmap="viridis")
+    fig.colorbar(im1, ax=a1, label="c [mol/m³]")
+    a0.set_title("Σ η")
+    for a in (a0, a1):
+        a.set_xlabel("x [µm]")
+    a0.set_ylabel("y [µm]")
+    title = fig.suptitle("")
+
+    def update(k: int) -> tuple[Any, ...]:
+        t, e, cc, _, _ = frames[k]
+        im0.set_data(e)
+        im1.set_data(cc)
+        title.set_text(f"t = {t / DAY:.3g} day")
+        return im0, im1, title
+
+    anim = FuncAnimation(fig, update, frames=len(frames))
+    anim.save(path, writer=PillowWriter(fps=4))
+    plt.close(fig)
+    return path
+
+
+def draw(run_dir: Path) -> list[Path]:
+    folder = RunFolder(run_dir)
+    series, summary = folder.read_series(), folder.read_summary()
+    out = run_dir / FIGURES_DIR
+    t = series["time_s"]
+    written = []
+
+    fig, axes = new_figure()
+    _strain(axes[0][0], t, series, summary)
+    written.append(save(fig, out / "axial_strain.png"))
+
+    fig, axes = new_figure()
+    ax = axes[0][0]
+    ax.plot(t / DAY, series["porosity"], "-")
+    ax.set_xlabel("time [day]")
+    ax.set_ylabel("porosity [–]")
+    written.append(save(fig, out / "porosity.png"))
+
+    fig, axes = new_figure()
+    ax = axes[0][0]
+    ax.fill_between(t / DAY, series["p10_pressure_pa"] / 1e6, series["p90_pressure_pa"] / 1e6,
+                    alpha=0.3, label="10–90 %")  # fmt: skip
+    ax.plot(t / DAY, series["mean_pressure_pa"] / 1e6, "-", label="mean")
+    ax.plot(t / DAY, series["p50_pressure_pa"] / 1e6, "--", label="median")
+    ax.set_xlabel("time [day]")
+    ax.set_ylabel("contact pressure [MPa]")
+    ax.legend(loc="upper left")
+    twin = ax.twinx()
+    twin.plot(t / DAY, series["p50_contact_width_m"] * 1e6, ":", color="k")
+    twin.set_ylabel("median contact width [µm] (dotted)")
+    written.append(save(fig, out / "contact_pressure.png"))
+
+    fig, axes = new_figure()
+    ax = axes[0][0]
+    ax.plot(t / DAY, series["coordination_number"], "-", label="coordination number")
+    ax.set_xlabel("time [day]")
+    ax.set_ylabel("coordination number [–]")
+    twin = ax.twinx()
+    twin.plot(t / DAY, 100 * series["pore_supersaturation"], "--", color="tab:red")
+    twin.set_ylabel("mean pore (c − c_eq)/c_eq [%] (dashed)")
+    written.append(save(fig, out / "coordination.png"))
+
+    snapshots = folder.snapshot_paths()
+    if snapshots:
+        fig, axes = new_figure(width=4.5, height=4.5)
+        ax = axes[0][0]
+        for path, colour in ((snapshots[0], "0.6"), (snapshots[-1], "k")):
+            with xr.open_dataset(path) as ds:
+                x, y = ds["x_m"].values * 1e6, ds["y_m"].values * 1e6
+                for eta_k in ds["eta"].values:  # one order parameter: separate grains
+                    if eta_k.max() > 0.5:
+                        ax.contour(x, y, eta_k.T, levels=[0.5], colors=colour, linewidths=0.8)
+                walls = ds["walls"].values.T
+                ax.plot([], [], color=colour, label=f"t = {ds.attrs['time_s'] / DAY:.3g} day")
+        ax.contourf(x, y, walls, levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.2)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [µm]")
+        ax.set_ylabel("y [µm]")
+        ax.legend(loc="upper right", fontsize=8)
+        written.append(save(fig, out / "packing.png"))
+        movie = _movie(folder, out / "movie.gif")
+        if movie is not None:
+            written.append(movie)
+    return written

@@ -1,0 +1,378 @@
+"""Packing (issue 9): PF-DEM coupling of many grains under a constant vertical stress.
+
+Every ``coupling_interval_s`` (and at t = 0) the coupling loop generalises the grain on a
+plate to a box of grains (docs/packing.md):
+
+1. a polygon per grain from its own η_j (:func:`grain_polygon` on the grain's box);
+2. DEM equilibrium of all grains, translation and rotation free, friction on, between fixed
+   side walls and floor under a force-controlled piston (F = σ W t; volume law with
+   k_n = 2σ/(f π R̄), walls ``wall_stiffness_ratio`` × k_n);
+3. each η_j moved by its grain's own rigid motion (:class:`GrainBoxes.move`);
+4. per contact pair, the zone (grain–grain: both η ≥ η_criterion; grain–wall: η ≥ η_criterion
+   inside the wall), its width S_c/t across the DEM normal, P = F_n/S_c, a_s = exp(P V_m/RT)
+   in the zone, 1 elsewhere;
+5. κ_c map: the film value κ_c·w/film_width in the zones, ``pore_diffusivity_factor`` × that
+   in the pore including the interface band (Σ η < 0.9 outside the walls, so every interface
+   cell exchanges solute), 0 in the grains' bulk and the walls.
+
+The grains share ``order_parameters`` phase fields (:mod:`.phase_maps`); c is on the whole
+domain, which is closed. The change of ∫Σ η made by the interpolation of step 3 is booked as a
+source in the mass balance, and reported per coupling (``remap_drift_relative``). The axial
+strain is the piston's travel over the sample height at the first equilibrium.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pfdem.config import Config, ConfigError
+from pfdem.coupling.dem_to_pf import contact_pressure, contact_width
+from pfdem.coupling.pf_to_dem import grain_polygon
+from pfdem.dem import Polygon
+from pfdem.grid import Grid
+from pfdem.io.run_folder import FieldSpec
+from pfdem.phasefield.activity import solid_activity
+from pfdem.scenarios.base import Scenario
+from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
+from pfdem.scenarios.packing.config import PackingSection
+from pfdem.scenarios.packing.grains import contact_law, load_grains
+from pfdem.scenarios.packing.phase_maps import (
+    GrainBoxes,
+    colour_grains,
+    polygon_box,
+    raster_grain,
+)
+
+log = logging.getLogger(__name__)
+
+BoolArray = NDArray[np.bool_]
+WALLS = ("floor", "left", "right", "piston")
+
+
+class Packing(Scenario):
+    name = "packing"
+    section = PackingSection
+    checkpoint_scalars = (
+        "piston_y_m",
+        "reference_height_m",
+        "remap_mass",
+        "last_remap_mass",
+        "next_coupling",
+        "couplings",
+        "recoloured",
+    )
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        s: PackingSection = config.scenario  # type: ignore[assignment]
+        self.s = s
+        dx = s.cell_size_m
+        self.scaling = scaling_for(config, dx)
+        params = phase_field_parameters(config, dx)
+        w = config.phase_field.interface_width_cells
+        grains, width = load_grains(s)
+        self.n_grains = len(grains)
+        self.mean_radius_m = float(np.mean([math.sqrt(g.area / math.pi) for g in grains]))
+        self.law = contact_law(s, self.mean_radius_m)
+        self.wall_cells = nw = math.ceil(2 * w) + 2
+        self.pad = math.ceil(w) + 3
+        self.inner_cells = math.ceil(width / dx - 1e-9)
+        self.width_m = self.inner_cells * dx
+        top = max(float(g.vertices[:, 1].max()) for g in grains)
+        nx = 2 * nw + self.inner_cells
+        ny = nw + math.ceil(top / dx) + self.pad + nw
+        self.grid = Grid((nx, ny), 1.0, "cartesian")
+        self.offset_m = np.array([nw * dx, nw * dx])
+        self.piston_y_m = nw * dx + top
+        self.reference_height_m = 0.0
+        cells = [Polygon((g.vertices + self.offset_m) / dx) for g in grains]
+        boxes, maps = [], []
+        for g in cells:
+            box, eta_j = raster_grain(g, self.grid.shape, self.pad, params.kappa,
+                                      params.barrier_height)  # fmt: skip
+            boxes.append(box)
+            maps.append(eta_j)
+        box_array = np.array(boxes, dtype=np.int64)
+        try:
+            colour = colour_grains(box_array, self.pad, s.order_parameters)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.boxes = GrainBoxes(colour, box_array, self.pad)
+        eta = np.zeros((s.order_parameters, nx, ny))
+        for j, eta_j in enumerate(maps):
+            i0, i1, j0, j1 = box_array[j]
+            eta[colour[j], i0:i1, j0:j1] = eta_j
+        self.masks = self._wall_masks()
+        c = np.full(self.grid.shape, config.chemistry.c_eq_mol_per_m3)
+        self.film_diffusivity_m2_per_s = s.diffusivity_times_width_m3_per_s / s.film_width_m
+        self.model = build_model(
+            config, self.grid, self.scaling, eta, c, np.zeros(self.grid.shape),
+            solid_activity=np.ones(self.grid.shape),
+        )  # fmt: skip
+        self.remap_mass = 0.0
+        self.last_remap_mass = 0.0
+        self.next_coupling = 0.0
+        self.couplings = 0
+        self.recoloured = 0
+        self.contact: dict[str, float] = {}
+        self.dem_status = ""
+        self.dem_iterations = 0
+
+    # -- geometry -----------------------------------------------------------------------------
+    def _wall_masks(self) -> dict[str, BoolArray]:
+        nx, _ny = self.grid.shape
+        nw, dx = self.wall_cells, self.s.cell_size_m
+        i, j = np.indices(self.grid.shape)
+        inner = (i >= nw) & (i < nx - nw)
+        y = (j + 0.5) * dx
+        return {
+            "floor": (j < nw) & inner,
+            "left": i < nw,
+            "right": i >= nx - nw,
+            "piston": (y >= self.piston_y_m) & inner,
+        }
+
+    def _wall_bodies(self) -> list[Any]:
+        from pfdem.dem import plate
+
+        nx, ny = self.grid.shape
+        nw, dx = self.wall_cells, self.s.cell_size_m
+        x0, x1 = nw * dx, (nx - nw) * dx
+        force = self.s.stress_pa * self.width_m * self.s.thickness_m
+        return [
+            plate(0.0, nx * dx, 0.0, nw * dx, name="floor"),
+            plate(0.0, x0, 0.0, ny * dx, name="left"),
+            plate(x1, nx * dx, 0.0, ny * dx, name="right"),
+            plate(x0, x1, self.piston_y_m, self.piston_y_m + nw * dx,
+                  density=self.s.grain_density_kg_per_m3, blocked_dofs=("x", "rotation"),
+                  applied_force=(0.0, -force), name="piston"),
+        ]  # fmt: skip
+
+    # -- the coupling loop --------------------------------------------------------------------
+    def grain_polygons_m(self) -> list[NDArray[np.float64]]:
+        """Polygon (m, domain frame) of every grain from its η_j (step 1)."""
+        dx = self.s.cell_size_m
+        out = []
+        for j in range(self.n_grains):
+            v = grain_polygon(self.boxes.view(self.model.eta, j), self.s.n_vertices, spacing=dx)
+            out.append(v + dx * self.boxes.box[j, [0, 2]])
+        return out
+
+    def dem_equilibrium(self, polygons: list[NDArray[np.float64]]) -> Any:
+        """The DEM system of the grains and walls at equilibrium (step 2)."""
+        from pfdem.dem import Body, DEMSystem, Polygon, relax_to_equilibrium
+
+        s = self.s
+        bodies = [Body(Polygon(v), density=s.grain_density_kg_per_m3, name=f"grain {k}")
+                  for k, v in enumerate(polygons)]  # fmt: skip
+        bodies += self._wall_bodies()
+        system = DEMSystem(bodies, self.law, s.thickness_m, local_damping=0.7)
+        force = s.stress_pa * self.width_m * s.thickness_m
+        result = relax_to_equilibrium(
+            system, force, monitor_body=self.n_grains + 3,
+            max_iterations=s.dem_max_iterations,
+        )  # fmt: skip
+        self.dem_status = result.status.name
+        self.dem_iterations = result.iterations
+        if not result.converged:
+            log.warning("DEM equilibrium %s: %s", result.status.name, result.message)
+        return system
+
+    def _zone(self, a: int, b: int) -> tuple[BoolArray, tuple[slice, slice]]:
+        """Contact zone of grain a with body b (grain or wall), on a's box (step 4)."""
+        crit, eta, boxes = self.s.contact_criterion, self.model.eta, self.boxes
+        if b >= self.n_grains:
+            i0, i1, j0, j1 = boxes.box[a]
+            window = (slice(i0, i1), slice(j0, j1))
+            mask = self.masks[WALLS[b - self.n_grains]][window]
+            return (boxes.view(eta, a) >= crit) & mask, window
+        ba, bb = boxes.box[a], boxes.box[b]
+        i0, i1 = max(ba[0], bb[0]), min(ba[1], bb[1])
+        j0, j1 = max(ba[2], bb[2]), min(ba[3], bb[3])
+        window = (slice(i0, max(i1, i0)), slice(j0, max(j1, j0)))
+        za = eta[(boxes.colour[a], *window)] >= crit
+        zb = eta[(boxes.colour[b], *window)] >= crit
+        return za & zb, window
+
+    def couple(self) -> None:
+        """One pass of the coupling loop (module doc, steps 1-5)."""
+        s, dx, model = self.s, self.s.cell_size_m, self.model
+        system = self.dem_equilibrium(self.grain_polygons_m())
+        before = float(model.eta.sum())
+        for j in range(self.n_grains):
+            move = system.displacement(j)
+            centre = system.arrays.initial_position[j] / dx
+            box = polygon_box(system.polygon(j).vertices / dx, self.grid.shape, self.pad)
+            self.boxes.move(model.eta, j, move.translation / dx, move.rotation, centre, box)
+        self.recoloured += self.boxes.separate(model.eta)
+        change = model.params.beta * (before - float(model.eta.sum()))
+        self.remap_mass += change
+        self.last_remap_mass = change
+        self.piston_y_m = float(system.polygon(self.n_grains + 3).vertices[:, 1].min())
+        self.masks = self._wall_masks()
+        if self.couplings == 0:
+            self.reference_height_m = self.piston_y_m - self.wall_cells * dx
+        pairs: dict[tuple[int, int], list[Any]] = {}
+        for c in system.contacts(with_polygons=False):
+            pairs.setdefault((c.body_i, c.body_j), []).append(c)
+        chem = self.config.chemistry
+        a_s = np.ones(self.grid.shape)
+        zones = np.zeros(self.grid.shape, dtype=bool)
+        pressures, widths, n_gg, n_gw = [], [], 0, 0
+        for (i, j), group in pairs.items():
+            grain, other = (i, j) if i < self.n_grains else (j, i)
+            if grain >= self.n_grains:
+                continue  # wall-wall
+            force = float(sum(c.normal_force for c in group))
+            normal = max(group, key=lambda c: c.normal_force).normal
+            zone, window = self._zone(grain, other)
+            width = contact_width(zone, normal, dx)
+            if other < self.n_grains:
+                n_gg += 1
+            else:
+                n_gw += 1
+            if width <= 0.0 or force <= 0.0:
+                continue
+            pressure = contact_pressure(force, width, s.thickness_m)
+            act = float(
+                solid_activity(
+                    pressure,
+                    chem.molar_volume_m3_per_mol,
+                    chem.temperature_k,
+                    chem.gas_constant_j_per_mol_k,
+                )
+            )
+            sub = a_s[window]
+            sub[zone] = np.maximum(sub[zone], act)
+            zones[window] |= zone
+            pressures.append(pressure)
+            widths.append(width)
+        model.set_solid_activity(a_s)
+        walls = np.logical_or.reduce([self.masks[k] for k in WALLS])
+        film = self.film_diffusivity_m2_per_s
+        kappa = np.where((model.eta.sum(axis=0) < 0.9) & ~walls, s.pore_diffusivity_factor * film,
+                         0.0)  # fmt: skip
+        kappa[zones] = film
+        model.set_diffusivity(self.scaling.diffusivity_to_internal(kappa))
+        p = np.array(pressures) if pressures else np.full(1, np.nan)
+        wd = np.array(widths) if widths else np.full(1, np.nan)
+        self.contact = {
+            "n_grain_contacts": float(n_gg),
+            "n_wall_contacts": float(n_gw),
+            "coordination_number": (2 * n_gg + n_gw) / self.n_grains,
+            "mean_pressure_pa": float(np.mean(p)),
+            "p10_pressure_pa": float(np.percentile(p, 10)),
+            "p50_pressure_pa": float(np.percentile(p, 50)),
+            "p90_pressure_pa": float(np.percentile(p, 90)),
+            "max_pressure_pa": float(np.max(p)),
+            "mean_contact_width_m": float(np.mean(wd)),
+            "p50_contact_width_m": float(np.percentile(wd, 50)),
+            "dem_iterations": float(self.dem_iterations),
+        }
+        self.couplings += 1
+
+    def before_step(self, dt: float) -> None:
+        if self.model.time >= self.next_coupling * (1 - 1e-12):
+            self.couple()
+            self.next_coupling = self.model.time + self.scaling.time_to_internal(
+                self.s.coupling_interval_s
+            )
+
+    def should_stop(self) -> str | None:
+        if self.dem_status not in ("", "CONVERGED"):
+            return f"DEM equilibrium {self.dem_status.lower()}"
+        return None
+
+    def mass_sources(self) -> float:
+        return self.remap_mass
+
+    # -- measures -----------------------------------------------------------------------------
+    def height_m(self) -> float:
+        """Sample height: piston face above the floor (m)."""
+        return self.piston_y_m - self.wall_cells * self.s.cell_size_m
+
+    def solid_area_m2(self) -> float:
+        return float(self.model.eta.sum()) * self.s.cell_size_m**2
+
+    def pore_supersaturation(self) -> float:
+        walls = np.logical_or.reduce([self.masks[k] for k in WALLS])
+        pore = (self.model.eta.sum(axis=0) < 0.5) & ~walls
+        return float(np.mean(self.model.c[pore] - 1.0)) if pore.any() else float("nan")
+
+    def measure(self) -> dict[str, float]:
+        if not self.contact:
+            self.couple()
+            self.next_coupling = self.scaling.time_to_internal(self.s.coupling_interval_s)
+        h = self.height_m()
+        total = self.model.conserved_mass()
+        return {
+            "time_s": self.time_s,
+            "axial_strain": (self.reference_height_m - h) / self.reference_height_m,
+            "porosity": 1.0 - self.solid_area_m2() / (self.width_m * h),
+            "height_m": h,
+            "solid_area_m2": self.solid_area_m2(),
+            **self.contact,
+            "pore_supersaturation": self.pore_supersaturation(),
+            "remap_drift_relative": self.last_remap_mass / total if total else 0.0,
+        }
+
+    def summary(self, series: list[dict[str, float]]) -> dict[str, Any]:
+        from pfdem.analysis.fits import fit_spiers
+
+        t = np.array([r["time_s"] for r in series])
+        eps = np.array([r["axial_strain"] for r in series])
+        keep = (t > 0) & (eps > 0)
+        out: dict[str, Any] = {
+            "n_grains": self.n_grains,
+            "order_parameters": int(self.model.eta.shape[0]),
+            "grains_recoloured": self.recoloured,
+            "phase_field_bytes": int(self.model.eta.nbytes),
+            "final_axial_strain": float(eps[-1]),
+            "initial_porosity": series[0]["porosity"],
+            "final_porosity": series[-1]["porosity"],
+            "final_coordination_number": series[-1]["coordination_number"],
+            "final_mean_pressure_pa": series[-1]["mean_pressure_pa"],
+            "final_pore_supersaturation": series[-1]["pore_supersaturation"],
+            "max_remap_drift_relative": float(max(abs(r["remap_drift_relative"]) for r in series)),
+            "couplings": self.couplings,
+            "last_dem_status": self.dem_status,
+            "k_n_n_per_m3": self.law.k_n,
+        }
+        if keep.sum() >= 4:
+            fit = fit_spiers(t[keep], eps[keep])
+            out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r,
+                        "spiers_r2": fit.r**2})  # fmt: skip
+        return out
+
+    def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
+        length = self.scaling.length_m
+        coords = {"x_m": self.grid.centers(0) * length, "y_m": self.grid.centers(1) * length}
+        dims = ("x_m", "y_m")
+        walls = np.logical_or.reduce([self.masks[k] for k in WALLS])
+        return coords, {
+            **self.model_fields(dims, "grains (shared order parameters)"),
+            "walls": FieldSpec(walls.astype(float), dims, "1", "walls, floor and piston"),
+        }
+
+    # -- checkpoints --------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        state = super().state_dict()
+        state["packing.box"] = self.boxes.box.copy()
+        state["packing.colour"] = self.boxes.colour.copy()
+        state["packing.contact"] = dict(self.contact)
+        state["packing.dem_status"] = self.dem_status
+        return state
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.boxes.box = np.array(state["packing.box"], dtype=np.int64)
+        self.boxes.colour = np.array(state["packing.colour"], dtype=np.int64)
+        self.contact = {k: float(v) for k, v in state["packing.contact"].items()}
+        self.dem_status = str(state["packing.dem_status"])
+        self.masks = self._wall_masks()

@@ -1,0 +1,163 @@
+"""Packing scenario: grains input and checks, shared order parameters, coupling, resume."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import pfdem
+from conftest import crash_and_resume
+from pfdem.config import ConfigError, load_config
+from pfdem.dem import regular_polygon
+from pfdem.scenarios.packing.phase_maps import GrainBoxes, colour_grains
+from pfdem.scenarios.packing.scenario import Packing
+
+QUIET = ["output.figures=false", "output.vtk=false", "output.progress=false"]
+SHORT = ["run.end_time_s=43200", *QUIET]
+R = 50e-6
+
+
+def write_csv(path, polygons):  # type: ignore[no-untyped-def]
+    rows = ["grain,x_m,y_m"]
+    for k, p in enumerate(polygons):
+        rows += [f"g{k},{float(x)!r},{float(y)!r}" for x, y in np.asarray(p)]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def write_geojson(path, polygons):  # type: ignore[no-untyped-def]
+    feats = [
+        {"type": "Feature", "properties": {},
+         "geometry": {"type": "Polygon", "coordinates": [[*np.asarray(p).tolist(), p[0].tolist()]]}}
+        for p in polygons
+    ]  # fmt: skip
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    return path
+
+
+def two_grains() -> list[np.ndarray]:
+    return [regular_polygon(24, R, center=(1.2 * R, R)).vertices,
+            regular_polygon(24, R, center=(3.3 * R, R)).vertices]  # fmt: skip
+
+
+def file_config(examples_dir, path, extra=()):  # type: ignore[no-untyped-def]
+    return load_config(
+        examples_dir / "packing.toml",
+        [*QUIET, "packing.source=file", f"packing.grains_file={path}",
+         f"packing.box_width_m={4.5 * R}", *extra],
+    )  # fmt: skip
+
+
+def test_csv_and_geojson_give_the_same_grains(examples_dir, tmp_path):
+    a = Packing(file_config(examples_dir, write_csv(tmp_path / "g.csv", two_grains())))
+    b = Packing(file_config(examples_dir, write_geojson(tmp_path / "g.geojson", two_grains())))
+    np.testing.assert_array_equal(a.model.eta, b.model.eta)
+    assert a.n_grains == 2
+    # touching-free grains of one order parameter would be fine; these two boxes touch
+    assert a.boxes.colour.tolist() == [0, 1]
+
+
+@pytest.mark.parametrize(
+    ("polygons", "match"),
+    [
+        ([], "no grains"),
+        ([regular_polygon(24, R, center=(-0.5 * R, R)).vertices], "grain 0 lies outside the box"),
+        ([regular_polygon(24, R, center=(1.2 * R, R)).vertices,
+          regular_polygon(24, R, center=(1.8 * R, R)).vertices], "grains 0 and 1 overlap"),
+        ([[[0, 0], [3 * R, 2 * R], [3 * R, 0], [0, R]]], "grain .g0.*self-intersect"),
+    ],
+)  # fmt: skip
+def test_bad_grains_are_refused_naming_the_grain(examples_dir, tmp_path, polygons, match):
+    path = write_csv(tmp_path / "g.csv", polygons)
+    with pytest.raises(ConfigError, match=match):
+        Packing(file_config(examples_dir, path))
+
+
+def test_unparsable_files_and_bad_keys(examples_dir, tmp_path):
+    bad = tmp_path / "bad.geojson"
+    bad.write_text("{not json")
+    with pytest.raises(ConfigError, match="does not parse"):
+        Packing(file_config(examples_dir, bad))
+    bad_csv = tmp_path / "bad.csv"
+    bad_csv.write_text("grain,x_m,y_m\ng0,1e-5,abc\n")
+    with pytest.raises(ConfigError, match="line 2"):
+        Packing(file_config(examples_dir, bad_csv))
+    with pytest.raises(ConfigError, match="stress_pa"):
+        load_config(examples_dir / "packing.toml", ["packing.stress_pa=0"])
+    with pytest.raises(ConfigError, match="n_grains"):
+        load_config(examples_dir / "packing.toml", ["packing.n_grains=0"])
+    with pytest.raises(ConfigError, match="grains_file"):
+        load_config(examples_dir / "packing.toml", ["packing.source=file"])
+
+
+def test_moving_a_grain_by_whole_cells_shifts_its_map_exactly():
+    eta = np.zeros((2, 40, 40))
+    eta[0, 10:20, 10:20] = np.random.default_rng(0).uniform(0.2, 1.0, (10, 10))
+    eta[0, 8:10, 8:22] = 0.0
+    boxes = GrainBoxes(np.array([0]), np.array([[8, 22, 8, 22]]), 4)
+    ref = eta[0].copy()
+    boxes.move(eta, 0, np.array([3.0, -2.0]), 0.0, np.array([15.0, 15.0]),
+               np.array([11, 25, 6, 20]))  # fmt: skip
+    np.testing.assert_allclose(eta[0, 13:23, 8:18], ref[10:20, 10:20], atol=1e-12)
+    assert eta[0].sum() == pytest.approx(ref.sum(), rel=1e-12)
+
+
+def test_colouring_keeps_touching_boxes_apart_and_recolours_on_contact():
+    boxes = np.array([[0, 10, 0, 10], [8, 18, 0, 10], [30, 40, 0, 10]])
+    colour = colour_grains(boxes, 2, 2)
+    assert colour.tolist() == [0, 1, 0]
+    eta = np.zeros((3, 50, 12))
+    eta[0, 30:40, 0:10] = 1.0
+    g = GrainBoxes(colour, boxes.copy(), 2)
+    g.box[2] = [5, 15, 0, 10]  # grain 2 came next to grain 0, same order parameter
+    eta[0, 30:40] = 0.0
+    eta[0, 5:15, 0:10] += 0.5
+    total = eta.sum()
+    assert g.separate(eta) >= 1
+    near = [(a, b) for a in range(3) for b in range(a + 1, 3)]
+    for a, b in near:
+        if g._touching(a, 1)[b]:
+            assert g.colour[a] != g.colour[b]
+    assert eta.sum() == pytest.approx(total)
+
+
+def test_first_coupling_maps(examples_dir):
+    scenario = Packing(load_config(examples_dir / "packing.toml", QUIET))
+    scenario.couple()
+    assert scenario.dem_status == "CONVERGED"
+    assert scenario.model.eta.shape[0] == 8  # order parameters, whatever the grain count
+    a_s, kappa = scenario.model.solid_activity, scenario.model.diffusivity
+    stressed = a_s > 1.0
+    assert stressed.any()
+    bulk = (scenario.model.eta.sum(axis=0) >= 0.9) & ~stressed
+    assert np.all(kappa[bulk] == 0.0)
+    interface = (scenario.model.eta.sum(axis=0) > 0.1) & (scenario.model.eta.sum(axis=0) < 0.9)
+    walls = np.logical_or.reduce(list(scenario.masks.values()))
+    assert np.all(kappa[interface & ~walls] > 0.0)  # every interface cell exchanges solute
+    c = scenario.contact
+    assert c["n_grain_contacts"] >= scenario.n_grains - 1
+    assert c["mean_pressure_pa"] > 0.5 * scenario.s.stress_pa
+
+
+def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
+    result = pfdem.run(examples_dir / "packing.toml", tmp_path / "p", SHORT)
+    s = result.summary
+    assert s["status"] == "completed" and s["last_dem_status"] == "CONVERGED"
+    assert 0 < s["final_axial_strain"] < 0.05
+    assert s["final_porosity"] < s["initial_porosity"]
+    assert s["mass_balance_relative_error"] < 1e-9
+    assert s["max_remap_drift_relative"] < 1e-3
+
+
+def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monkeypatch):
+    reference, resumed = crash_and_resume(
+        Packing,
+        examples_dir / "packing.toml",
+        [*SHORT, "run.end_time_s=30000", "output.checkpoint_interval_s=10000"],
+        tmp_path,
+        monkeypatch,
+        crash_step=20,
+    )
+    assert resumed.summary["final_axial_strain"] == reference.summary["final_axial_strain"]
