@@ -15,11 +15,12 @@ _BENCHMARKS: dict[str, str] = {
     "allen_cahn_step": "pfdem.bench.phasefield:allen_cahn_benchmark",
     "diffusion_solve": "pfdem.bench.phasefield:diffusion_benchmark",
     "dem_step": "pfdem.bench.dem:dem_benchmark",
+    "packing_iteration": "pfdem.bench.packing:packing_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
 }
 
-SLOW = frozenset({"section2_reproduction"})
+SLOW = frozenset({"section2_reproduction", "packing_iteration"})
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
 
 

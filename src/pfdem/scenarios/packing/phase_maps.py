@@ -36,16 +36,23 @@ def _boxes_touch(a: IntArray, b: IntArray, gap: int) -> bool:
 
 
 def colour_grains(boxes: IntArray, separation: int, n_colours: int) -> IntArray:
-    """Greedy colouring: grains whose boxes come within ``separation`` cells differ in colour.
+    """Colouring: grains whose boxes come within ``separation`` cells differ in colour.
+
+    Welsh-Powell order (most neighbours first), each grain the lowest free colour.
 
     Raises
     ------
     ValueError
         When ``n_colours`` order parameters are not enough.
     """
-    colours = np.full(boxes.shape[0], -1, dtype=np.int64)
-    for j in range(boxes.shape[0]):
-        used = {int(colours[i]) for i in range(j) if _boxes_touch(boxes[i], boxes[j], separation)}
+    n = boxes.shape[0]
+    near = np.zeros((n, n), dtype=bool)
+    for j in range(n):
+        for i in range(j):
+            near[i, j] = near[j, i] = _boxes_touch(boxes[i], boxes[j], separation)
+    colours = np.full(n, -1, dtype=np.int64)
+    for j in sorted(range(n), key=lambda k: (-int(near[k].sum()), k)):
+        used = set(colours[near[j]].tolist())
         free = [k for k in range(n_colours) if k not in used]
         if not free:
             raise ValueError(

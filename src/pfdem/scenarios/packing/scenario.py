@@ -53,6 +53,8 @@ log = logging.getLogger(__name__)
 
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
+#: gap (cells) kept between the boxes of two grains of one order parameter
+COLOUR_GAP_CELLS = 2
 
 
 class Packing(Scenario):
@@ -100,10 +102,10 @@ class Packing(Scenario):
             maps.append(eta_j)
         box_array = np.array(boxes, dtype=np.int64)
         try:
-            colour = colour_grains(box_array, self.pad, s.order_parameters)
+            colour = colour_grains(box_array, COLOUR_GAP_CELLS, s.order_parameters)
         except ValueError as exc:
             raise ConfigError(str(exc)) from exc
-        self.boxes = GrainBoxes(colour, box_array, self.pad)
+        self.boxes = GrainBoxes(colour, box_array, COLOUR_GAP_CELLS)
         eta = np.zeros((s.order_parameters, nx, ny))
         for j, eta_j in enumerate(maps):
             i0, i1, j0, j1 = box_array[j]
