@@ -28,7 +28,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from pfdem.grid import Grid
-from pfdem.operators import diffusion_matrix
+from pfdem.operators import FACE_MEANS, diffusion_matrix
 
 
 class LinearSolverError(RuntimeError):
@@ -41,6 +41,8 @@ class DiffusionSolver(ABC):
     name: ClassVar[str]
     registry: ClassVar[dict[str, type[DiffusionSolver]]] = {}
     cache_size: ClassVar[int] = 3
+    face_mean: str = "harmonic"
+    """Face-averaging rule of the diffusion matrix (:data:`pfdem.operators.FACE_MEANS`)."""
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -59,7 +61,7 @@ class DiffusionSolver(ABC):
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
         """Assemble ``K`` for a new diffusivity map (drops cached factorisations)."""
-        self._matrix = diffusion_matrix(self.grid, diffusivity)
+        self._matrix = diffusion_matrix(self.grid, diffusivity, self.face_mean)
         self._active = (diffusivity > 0).ravel()
         self._cache.clear()
 
@@ -169,13 +171,27 @@ class AMGSolver(DiffusionSolver):
 
 
 def make_diffusion_solver(
-    name: str, grid: Grid, theta: float = 1.0, amg_tolerance: float = 1e-12
+    name: str,
+    grid: Grid,
+    theta: float = 1.0,
+    amg_tolerance: float = 1e-12,
+    face_mean: str = "harmonic",
 ) -> DiffusionSolver:
-    """Build the solver registered under ``name`` (``"lu"`` or ``"amg"``)."""
+    """Build the solver registered under ``name`` (``"lu"`` or ``"amg"``).
+
+    ``face_mean`` is the face-averaging rule of its matrix (``"harmonic"`` or
+    ``"arithmetic"``, :func:`pfdem.operators.diffusion_matrix`).
+    """
     if name not in DiffusionSolver.registry:
         raise ValueError(
             f"diffusion solver {name!r} unknown; valid: {', '.join(DiffusionSolver.registry)}"
         )
+    if face_mean not in FACE_MEANS:
+        raise ValueError(f"face_mean {face_mean!r} unknown; valid: {', '.join(FACE_MEANS)}")
+    solver: DiffusionSolver
     if name == "amg":
-        return AMGSolver(grid, theta, tolerance=amg_tolerance)
-    return DiffusionSolver.registry[name](grid, theta)
+        solver = AMGSolver(grid, theta, tolerance=amg_tolerance)
+    else:
+        solver = DiffusionSolver.registry[name](grid, theta)
+    solver.face_mean = face_mean
+    return solver

@@ -4,9 +4,12 @@
   compiled with numba (parallel over the first axis).
 - :func:`diffusion_matrix` — the sparse matrix ``K`` of ``div(D grad u)`` integrated over the
   cells, ``(K u)_i = sum_faces T_f (u_nb - u_i)`` with transmissibility
-  ``T_f = A_f D_f / h`` and ``D_f`` the harmonic mean of the two cells (zero when either is
-  zero, so no flux enters a cell of zero diffusivity). ``K`` is symmetric with zero row and
-  column sums, which is what makes the implicit solute step conserve mass exactly.
+  ``T_f = A_f D_f / h`` and ``D_f`` the face mean of the two cells: harmonic by default (zero
+  when either is zero, so no flux enters a cell of zero diffusivity) or arithmetic
+  (``face_mean="arithmetic"``: a cell of zero diffusivity still exchanges with a diffusive
+  neighbour at half its value, like the node coupling of finite elements). ``K`` is symmetric
+  with zero row and column sums, which is what makes the implicit solute step conserve mass
+  exactly.
 """
 
 from __future__ import annotations
@@ -133,12 +136,28 @@ def harmonic_mean(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.
     return out
 
 
-def diffusion_matrix(grid: Grid, diffusivity: NDArray[np.float64]) -> sp.csr_matrix:
+def arithmetic_mean(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Face value ``(a+b)/2`` (non-zero when either side is)."""
+    return np.asarray(0.5 * (a + b))
+
+
+FACE_MEANS = {"harmonic": harmonic_mean, "arithmetic": arithmetic_mean}
+"""Face-averaging rules of :func:`diffusion_matrix`, by name."""
+
+
+def diffusion_matrix(
+    grid: Grid, diffusivity: NDArray[np.float64], face_mean: str = "harmonic"
+) -> sp.csr_matrix:
     """Sparse ``K`` with ``(K u)_i = sum_f T_f (u_nb - u_i)``, ``T_f = A_f D_f / h``.
 
-    ``diffusivity`` has the grid's shape and must be >= 0. ``K`` is symmetric, negative
-    semi-definite, with zero row and column sums (conservative, zero flux at the boundary).
+    ``diffusivity`` has the grid's shape and must be >= 0. ``face_mean`` names the rule for
+    ``D_f`` (:data:`FACE_MEANS`: ``"harmonic"`` ``2ab/(a+b)``, ``"arithmetic"`` ``(a+b)/2``).
+    ``K`` is symmetric, negative semi-definite, with zero row and column sums (conservative,
+    zero flux at the boundary) for either rule.
     """
+    if face_mean not in FACE_MEANS:
+        raise ValueError(f"face_mean {face_mean!r} unknown; valid: {', '.join(FACE_MEANS)}")
+    mean = FACE_MEANS[face_mean]
     if diffusivity.shape != grid.shape:
         raise ValueError(f"diffusivity shape {diffusivity.shape} != grid shape {grid.shape}")
     if np.any(diffusivity < 0) or not np.all(np.isfinite(diffusivity)):
@@ -155,7 +174,7 @@ def diffusion_matrix(grid: Grid, diffusivity: NDArray[np.float64]) -> sp.csr_mat
         hi = [slice(None)] * grid.ndim
         lo[axis] = slice(0, n - 1)
         hi[axis] = slice(1, n)
-        d_face = harmonic_mean(diffusivity[tuple(lo)], diffusivity[tuple(hi)])
+        d_face = mean(diffusivity[tuple(lo)], diffusivity[tuple(hi)])
         t_face = (grid.face_areas(axis) * d_face / grid.spacing).ravel()
         a = index[tuple(lo)].ravel()
         b = index[tuple(hi)].ravel()

@@ -48,11 +48,16 @@ def build_model(
     diffusivity_m2_per_s: NDArray[np.float64],
     solid_activity: NDArray[np.float64] | None = None,
     prescribed_tilt: NDArray[np.float64] | None = None,
+    face_mean: str = "harmonic",
 ) -> PhaseFieldModel:
-    """A :class:`PhaseFieldModel` from SI fields and the config's numerics."""
+    """A :class:`PhaseFieldModel` from SI fields and the config's numerics.
+
+    ``face_mean`` is the face-averaging rule of the solute matrix (``"harmonic"`` or
+    ``"arithmetic"``, :func:`pfdem.operators.diffusion_matrix`).
+    """
     num = config.numerics
     solver = make_diffusion_solver(
-        num.diffusion_solver, grid, num.diffusion_theta, num.amg_tolerance
+        num.diffusion_solver, grid, num.diffusion_theta, num.amg_tolerance, face_mean
     )
     dt_max = None if num.dt_max_s is None else scaling.time_to_internal(num.dt_max_s)
     return PhaseFieldModel(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
@@ -44,7 +45,35 @@ def test_initial_coupling_seats_the_grain(examples_dir):
     zone_cells = scenario.model.solid_activity > 1.0
     assert zone_cells.any() and not zone_cells[:, scenario.plate_top :].any()
     d_map = scenario.model.diffusivity
-    assert np.all(d_map[(scenario.model.eta[0] > 0.5) & ~zone_cells] == 0.0)
+    eta = scenario.model.eta[0]
+    # the default (connected) map: every interface cell diffusive, the bulk of both bodies not
+    assert np.all(d_map[(eta > 1e-6) & (eta < 1 - 1e-6)] > 0.0)
+    assert d_map[eta.shape[0] // 2, round(scenario.centre0[1])] < 1e-6 * d_map.max()
+    assert np.all(d_map[:, 0] < 1e-6 * d_map.max())  # the plate bulk
+
+
+@pytest.mark.parametrize(
+    ("name", "face_mean"),
+    [("legacy", "harmonic"), ("authors", "harmonic"), ("connected", "arithmetic")],
+)
+def test_optional_maps_conserve_solute_plus_solid(examples_dir, tmp_path, name, face_mean):
+    result = pfdem.run(
+        examples_dir / "grain_on_plate.toml",
+        tmp_path / name,
+        [
+            *SHORT,
+            "run.end_time_s=43200",
+            f"grain_on_plate.diffusivity_map={name!r}",
+            f"grain_on_plate.face_mean={face_mean!r}",
+        ],
+    )
+    assert result.summary["status"] == "completed"
+    assert result.summary["mass_balance_relative_error"] < 1e-9
+    with open(result.out_dir / "series.csv") as f:
+        series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    assert max(row["coupling_mass_error"] for row in series) < 1e-12
+    if name == "authors":
+        assert series[-1]["stranded_fraction"] > 0.0  # pushed out at the next coupling
 
 
 def test_short_run_creeps_and_conserves(examples_dir, tmp_path):

@@ -40,6 +40,19 @@ class GrainOnPlateSection(Section):
     contact_criterion: float = param(
         0.1, doc="η_criterion: the contact is where η >= it inside the plate", gt=0.0, lt=1.0
     )
+    diffusivity_map: str = param(
+        "connected",
+        doc="κ_c map: 'connected' (every interface cell diffusive), 'legacy' (pore η < ½, "
+        "film, 0 elsewhere), 'authors' (reference code, with push-out); see "
+        "pfdem.coupling.diffusivity_map",
+        choices=("connected", "legacy", "authors"),
+    )
+    face_mean: str = param(
+        "harmonic",
+        doc="face average of κ_c in the solute matrix: 'harmonic' (no flux into a cell of "
+        "κ_c = 0) or 'arithmetic' (finite-element-like coupling of neighbours)",
+        choices=("harmonic", "arithmetic"),
+    )
     n_vertices: int = param(30, doc="vertices of the grain polygon given to the DEM", ge=8)
     coupling_interval_s: float = param(
         8640.0, doc="phase-field time between two DEM equilibria [s]", gt=0.0

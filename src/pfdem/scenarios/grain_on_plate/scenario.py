@@ -9,8 +9,11 @@ exchange a named function of :mod:`pfdem.coupling`:
 3. η moved by the DEM displacement (:func:`move_phase_map`, bilinear);
 4. contact zone (η ≥ η_criterion inside the plate), its width along the plate (sub-cell ends),
    P = F_n / S_c, a_s = exp(P V_m/RT) in the contact, 1 elsewhere;
-5. κ_c map: film value κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that
-   in the pore (η < ½ outside the plate), 0 in the grain and the plate.
+5. κ_c map (:mod:`pfdem.coupling.diffusivity_map`, ``diffusivity_map``): film value
+   κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that in the pore; by default
+   ("connected") every interface cell is diffusive, "legacy" cuts off the grain half of the
+   interface and the plate outside the contact, "authors" is the reference code's dilated map;
+   solute left in cells of κ_c = 0 is moved to the nearest diffusive cell (connected, authors).
 
 Between couplings the phase field runs with these maps. The domain is closed; the change of
 ∫η made by the interpolation of step 3 is booked as a source in the mass balance. The
@@ -36,6 +39,12 @@ from pfdem.coupling.dem_to_pf import (
     contact_width_interpolated,
     contact_zone,
     move_phase_map,
+)
+from pfdem.coupling.diffusivity_map import (
+    DIFFUSIVITY_MAPS,
+    build_diffusivity_map,
+    push_out_stranded,
+    stranded_excess,
 )
 from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.grid import Grid
@@ -103,6 +112,7 @@ class GrainOnPlate(Scenario):
             c,
             np.zeros(self.grid.shape),
             solid_activity=np.ones(self.grid.shape),
+            face_mean=s.face_mean,
         )
         self.displacement_m = 0.0
         self.initial_settlement_m = 0.0
@@ -111,6 +121,8 @@ class GrainOnPlate(Scenario):
         self.couplings = 0
         self.contact: dict[str, float] = {}
         self.dem_status = ""
+        self.stranded_fraction = 0.0
+        self.coupling_mass_error = 0.0
 
     # -- the coupling loop --------------------------------------------------------------------
     def dem_equilibrium(self, vertices_m: NDArray[np.float64]) -> tuple[float, float, str]:
@@ -170,12 +182,7 @@ class GrainOnPlate(Scenario):
             )
         )
         model.set_solid_activity(np.where(zone, a_s, 1.0))
-        pore = (model.eta[0] < 0.5) & ~self.plate_mask
-        diffusivity = np.where(zone, self.film_diffusivity_m2_per_s, 0.0)
-        diffusivity = np.where(
-            pore, s.pore_diffusivity_factor * self.film_diffusivity_m2_per_s, diffusivity
-        )
-        model.set_diffusivity(self.scaling.diffusivity_to_internal(diffusivity))
+        self.update_diffusivity(zone)
         self.contact = {
             "pressure_pa": pressure,
             "solid_activity": a_s,
@@ -183,6 +190,34 @@ class GrainOnPlate(Scenario):
             "normal_force_n": force,
         }
         self.couplings += 1
+
+    def update_diffusivity(self, zone: NDArray[np.bool_]) -> None:
+        """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out.
+
+        Records ``stranded_fraction`` (Σ V|c - c_eq| in cells of κ_c = 0 over Σ V|c - c_eq|,
+        before any push-out) and ``coupling_mass_error`` (relative change of ∫(c + βη) made by
+        the map switch and the push-out; zero up to round-off).
+        """
+        s, model = self.s, self.model
+        film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
+        diffusivity = build_diffusivity_map(
+            s.diffusivity_map,
+            model.eta,
+            zone,
+            film,
+            s.pore_diffusivity_factor * film,
+            self.plate_mask,
+            s.contact_criterion,
+        )
+        volumes = self.grid.cell_volumes
+        total = float(np.sum(np.abs(model.c - 1.0) * volumes))
+        stranded = stranded_excess(model.c, diffusivity, volumes)
+        self.stranded_fraction = stranded / total if total > 0 else 0.0
+        before = model.conserved_mass()
+        if DIFFUSIVITY_MAPS[s.diffusivity_map].push_out:
+            model.c = push_out_stranded(model.c, diffusivity, volumes)
+        model.set_diffusivity(diffusivity)
+        self.coupling_mass_error = abs(model.conserved_mass() - before) / abs(before)
 
     def before_step(self, dt: float) -> None:
         if self.model.time >= self.next_coupling * (1 - 1e-12):
@@ -214,6 +249,8 @@ class GrainOnPlate(Scenario):
             "normal_force_n": self.contact["normal_force_n"],
             "pore_supersaturation": self.pore_supersaturation(),
             "grain_area_m2": area,
+            "stranded_fraction": self.stranded_fraction,
+            "coupling_mass_error": self.coupling_mass_error,
         }
 
     def summary(self, series: list[dict[str, float]]) -> dict[str, Any]:
@@ -253,6 +290,8 @@ class GrainOnPlate(Scenario):
         "remap_mass",
         "next_coupling",
         "couplings",
+        "stranded_fraction",
+        "coupling_mass_error",
     )
 
     def state_dict(self) -> dict[str, Any]:

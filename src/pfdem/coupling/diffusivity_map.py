@@ -1,0 +1,236 @@
+"""Solute diffusivity maps κ_c(x) built from phase fields and masks (paper §3.2, REFERENCE §3).
+
+Every function is pure: arrays in, a new array out, in whatever unit the caller gives the two
+diffusivities (m²/s or internal). The inputs are the same for one grain on a plate and for a
+packing of several grains:
+
+``eta``
+    the grains' phase fields stacked on axis 0, shape ``(n_grains, *grid_shape)`` (one grain:
+    ``eta[None]`` or the model's ``eta``). Their sum, clipped to [0, 1], is the solid fraction
+    φ = Σ_j η_j (:func:`solid_fraction`).
+``film``
+    boolean mask of the contact film(s): a grain inside the plate (η ≥ η_criterion there,
+    :func:`pfdem.coupling.dem_to_pf.contact_zone`), or the overlap of two grains
+    (``contact_zone(eta[i], eta[j])``); the union of all contacts for a packing.
+``film_value``, ``pore_value``
+    κ_c in the film and in the free pore fluid (the pore is ``pore_diffusivity_factor`` × the
+    film in the paper).
+``solid_mask``
+    optional boolean mask of bodies that do not dissolve and carry no fluid (the plate, walls);
+    ``None`` = none (a packing without walls).
+
+The maps (:data:`DIFFUSIVITY_MAPS` by name):
+
+- :func:`connected_map` (default): the film at ``film_value``; outside solids the pore
+  (φ < ½) at ``pore_value`` and the grain half of every interface graded as
+  ``film_value · 2(1 - φ)``; inside solids ``film_value · min(1, φ / η_criterion)``. Every
+  cell with 0 < φ < 1, where dissolution or precipitation puts or takes solute, has κ_c > 0
+  and a path of diffusive cells to the pore and the film: nothing is trapped. The grading
+  keeps the extra transport small (it vanishes in the grain bulk and the plate bulk).
+- :func:`legacy_map` (pfdem ≤ 0.1): pore (φ < ½ outside solids) at ``pore_value``, the film
+  at ``film_value``, 0 elsewhere. With harmonic face means every cell with φ > ½ above the
+  plate and every plate cell below the criterion is cut off (issue 8).
+- :func:`authors_map` (MY_PFDEM_1G_2D): pore = φ < η_criterion outside solids; the union of
+  pore and film, dilated by a ``(2d+1)²`` block (d = ``dilation_cells``), at ``film_value``,
+  the pore at ``pore_value``, 0 elsewhere; the solute stranded outside is moved to the nearest
+  diffusive cell at every coupling (:func:`push_out_stranded`).
+
+:func:`push_out_stranded` and :func:`stranded_excess` act on a concentration field and a map
+(any map); they conserve Σ V c exactly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+BoolArray = NDArray[np.bool_]
+FloatArray = NDArray[np.float64]
+
+
+def solid_fraction(eta: FloatArray) -> FloatArray:
+    """φ = Σ_j η_j clipped to [0, 1]; ``eta`` has shape ``(n_grains, *grid_shape)``."""
+    eta = np.asarray(eta, dtype=float)
+    if eta.ndim < 2:
+        raise ValueError(f"eta must be stacked as (n_grains, *grid_shape), got shape {eta.shape}")
+    return np.asarray(np.clip(eta.sum(axis=0), 0.0, 1.0))
+
+
+def _check(
+    phi: FloatArray, film: BoolArray, solid_mask: BoolArray | None, values: tuple[float, float]
+) -> BoolArray:
+    if film.shape != phi.shape:
+        raise ValueError(f"film mask shape {film.shape} != grid shape {phi.shape}")
+    film_value, pore_value = values
+    if not (film_value > 0 and pore_value > 0 and np.isfinite(film_value + pore_value)):
+        raise ValueError(
+            f"film_value and pore_value must be finite and > 0, got {film_value}, {pore_value}"
+        )
+    if solid_mask is None:
+        return np.zeros(phi.shape, dtype=bool)
+    if solid_mask.shape != phi.shape:
+        raise ValueError(f"solid mask shape {solid_mask.shape} != grid shape {phi.shape}")
+    return np.asarray(solid_mask, dtype=bool)
+
+
+def connected_map(
+    eta: FloatArray,
+    film: BoolArray,
+    film_value: float,
+    pore_value: float,
+    solid_mask: BoolArray | None = None,
+    criterion: float = 0.1,
+) -> FloatArray:
+    """κ_c in which every interface cell exchanges solute with the pore and the film.
+
+    With φ = Σ η (clipped), S the solid mask and F the film mask::
+
+        κ_c = film_value                          in F
+            = pore_value                          outside S ∪ F where φ < ½
+            = film_value · 2 (1 - φ)              outside S ∪ F where φ ≥ ½
+            = film_value · min(1, φ / criterion)  in S outside F
+
+    Parameters
+    ----------
+    eta : phase fields, shape ``(n_grains, *grid_shape)``
+    film : contact film mask (union of all contacts)
+    film_value, pore_value : κ_c in the film and in the pore [any diffusivity unit]
+    solid_mask : non-dissolving solids (plate, walls), or None
+    criterion : η_criterion of the contact (0 < criterion < 1)
+
+    Returns
+    -------
+    κ_c, shape ``grid_shape``; > 0 wherever 0 < φ < 1 or in F.
+    """
+    if not 0.0 < criterion < 1.0:
+        raise ValueError(f"criterion must be in (0, 1), got {criterion}")
+    phi = solid_fraction(eta)
+    solid = _check(phi, film, solid_mask, (film_value, pore_value))
+    fluid_side = np.where(phi < 0.5, pore_value, film_value * 2.0 * (1.0 - phi))
+    in_solid = film_value * np.minimum(1.0, phi / criterion)
+    kappa = np.where(solid, in_solid, fluid_side)
+    return np.asarray(np.where(film, film_value, kappa))
+
+
+def legacy_map(
+    eta: FloatArray,
+    film: BoolArray,
+    film_value: float,
+    pore_value: float,
+    solid_mask: BoolArray | None = None,
+    pore_threshold: float = 0.5,
+) -> FloatArray:
+    """pfdem ≤ 0.1: ``pore_value`` where φ < ``pore_threshold`` outside S, ``film_value`` in F,
+    0 elsewhere (grain bulk and grain half of the interface, solids outside the film)."""
+    phi = solid_fraction(eta)
+    solid = _check(phi, film, solid_mask, (film_value, pore_value))
+    kappa = np.where(film, film_value, 0.0)
+    return np.asarray(np.where((phi < pore_threshold) & ~solid & ~film, pore_value, kappa))
+
+
+def authors_map(
+    eta: FloatArray,
+    film: BoolArray,
+    film_value: float,
+    pore_value: float,
+    solid_mask: BoolArray | None = None,
+    criterion: float = 0.1,
+    dilation_cells: int = 2,
+) -> FloatArray:
+    """The reference code's map (MY_PFDEM_1G_2D, REFERENCE §3).
+
+    Pore ``P = {φ < criterion} \\ S``; the union ``P ∪ F`` dilated by a square block of
+    ``2 dilation_cells + 1`` cells is at ``film_value``, ``P`` itself at ``pore_value``, every
+    other cell 0. Pair it with :func:`push_out_stranded` at each coupling, as the reference.
+    """
+    if dilation_cells < 0:
+        raise ValueError(f"dilation_cells must be >= 0, got {dilation_cells}")
+    phi = solid_fraction(eta)
+    solid = _check(phi, film, solid_mask, (film_value, pore_value))
+    pore = (phi < criterion) & ~solid
+    block = np.ones((2 * dilation_cells + 1,) * phi.ndim, dtype=bool)
+    dilated = ndimage.binary_dilation(pore | film, structure=block)
+    kappa = np.where(dilated, film_value, 0.0)
+    return np.asarray(np.where(pore & ~film, pore_value, kappa))
+
+
+def stranded_excess(
+    c: FloatArray, diffusivity: FloatArray, volumes: FloatArray, reference: float = 1.0
+) -> float:
+    """Σ V |c - reference| over the cells with κ_c = 0 (solute no diffusion can move)."""
+    dead = diffusivity <= 0
+    return float(np.sum(np.abs(c[dead] - reference) * np.broadcast_to(volumes, c.shape)[dead]))
+
+
+def push_out_stranded(
+    c: FloatArray, diffusivity: FloatArray, volumes: FloatArray, reference: float = 1.0
+) -> FloatArray:
+    """Move the excess (or deficit) ``V (c - reference)`` of every cell with κ_c = 0 to its
+    nearest cell with κ_c > 0 (Euclidean, in cells) and reset it to ``reference``.
+
+    Σ V c is unchanged (to round-off). When no cell is diffusive, ``c`` is returned unchanged.
+
+    Parameters
+    ----------
+    c : concentration, grid shape
+    diffusivity : κ_c map, grid shape
+    volumes : cell volumes (grid shape, or broadcastable to it)
+    reference : the value stranded cells are reset to (c_eq in the unit of ``c``)
+    """
+    c = np.asarray(c, dtype=float)
+    dead = diffusivity <= 0
+    if not dead.any() or dead.all():
+        return c.copy()
+    volumes = np.broadcast_to(np.asarray(volumes, dtype=float), c.shape)
+    nearest = ndimage.distance_transform_edt(dead, return_distances=False, return_indices=True)
+    target = np.ravel_multi_index(tuple(axis[dead] for axis in nearest), c.shape)
+    moved = np.zeros(c.size)
+    np.add.at(moved, target, (c[dead] - reference) * volumes[dead])
+    out = c.ravel().copy()
+    out += moved / volumes.ravel()
+    out[dead.ravel()] = reference
+    return out.reshape(c.shape)
+
+
+@dataclass(frozen=True)
+class DiffusivityMapRule:
+    """A named map and whether stranded solute is pushed out at each coupling."""
+
+    build: Callable[..., FloatArray]
+    push_out: bool
+    description: str
+
+
+DIFFUSIVITY_MAPS: dict[str, DiffusivityMapRule] = {
+    "connected": DiffusivityMapRule(
+        connected_map, True, "every interface cell diffusive (graded band), nothing trapped"
+    ),
+    "legacy": DiffusivityMapRule(
+        legacy_map, False, "pore η < ½ outside solids, film in the contact, 0 elsewhere"
+    ),
+    "authors": DiffusivityMapRule(
+        authors_map, True, "reference code: pore η < 0.1, dilated by 2 cells, push-out"
+    ),
+}
+"""The κ_c maps by config name (``grain_on_plate.diffusivity_map``)."""
+
+
+def build_diffusivity_map(
+    name: str,
+    eta: FloatArray,
+    film: BoolArray,
+    film_value: float,
+    pore_value: float,
+    solid_mask: BoolArray | None = None,
+    criterion: float = 0.1,
+) -> FloatArray:
+    """The map registered as ``name`` in :data:`DIFFUSIVITY_MAPS` (common arguments only)."""
+    if name not in DIFFUSIVITY_MAPS:
+        raise ValueError(f"diffusivity map {name!r} unknown; valid: {', '.join(DIFFUSIVITY_MAPS)}")
+    if name == "legacy":
+        return legacy_map(eta, film, film_value, pore_value, solid_mask)
+    return DIFFUSIVITY_MAPS[name].build(eta, film, film_value, pore_value, solid_mask, criterion)
