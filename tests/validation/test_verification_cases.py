@@ -49,6 +49,8 @@ def test_every_registered_case_ran_and_passed(quick_results: dict[str, Any]) -> 
         "diffusion_axisymmetric",
         "mass_conservation",
         "tilt_sign",
+        "flat_precipitation",
+        "flat_dissolution",
     }
     assert required <= set(quick_results)
     for name, record in quick_results.items():
@@ -132,7 +134,8 @@ def test_tilt_sign(quick_results: dict[str, Any]) -> None:
 def test_results_are_strict_json(quick_results: dict[str, Any]) -> None:
     text = json.dumps({"cases": quick_results}, allow_nan=False)
     assert json.loads(text)["cases"].keys() == quick_results.keys()
-    assert "7/7 passed" in format_table({"cases": quick_results})
+    n = len(quick_results)
+    assert f"{n}/{n} passed" in format_table({"cases": quick_results})
 
 
 # -- cross-checks of the exact solutions -----------------------------------------------------
@@ -224,3 +227,32 @@ def test_cli_exit_codes(
     assert verify_main(_parse(["--json", "--case", "always_fails"])) == 1
     payload = json.loads(capsys.readouterr().out)
     assert payload["cases"]["always_fails"]["error"] is None  # inf is not JSON
+
+
+ISSUE8_REMAINING = 0.01
+ISSUE8_STRANDED = 0.01
+
+
+@pytest.mark.parametrize("name", ["flat_precipitation", "flat_dissolution"])
+def test_flat_surface_gives_up_its_excess_at_the_analytic_rate(
+    quick_results: dict[str, Any], name: str
+) -> None:
+    record = quick_results[name]
+    connected = record["maps"]["connected"]
+    assert connected["remaining_fraction"] <= ISSUE8_REMAINING
+    assert connected["stranded_fraction"] <= ISSUE8_STRANDED
+    # the rate itself, not only the end state: within 10 % of the sharp-interface mode
+    assert 0.9 < connected["fitted_over_analytic"] < 1.1
+    # the defect the default map removes: the legacy map traps solute and throttles exchange
+    legacy = record["maps"]["legacy"]
+    assert legacy["remaining_fraction"] > 0.5 and legacy["stranded_fraction"] > ISSUE8_STRANDED
+
+
+def test_analytic_exchange_time_limits() -> None:
+    from pfdem.verification.flat_exchange import analytic_time
+
+    # reaction-limited (D → ∞): τ = H / k_s; the series form H/k_s + H²/(3 D) for small Bi
+    h, beta, delta, k = 100.0, 62.0, 2.7, 0.2
+    k_s = 3 * beta * delta * k
+    assert analytic_time(h, beta, delta, k, 1e12) == pytest.approx(h / k_s, rel=1e-6)
+    assert analytic_time(h, beta, delta, k, 1e5) == pytest.approx(h / k_s + h**2 / 3e5, rel=2e-3)

@@ -23,10 +23,13 @@ The maps (:data:`DIFFUSIVITY_MAPS` by name):
 
 - :func:`connected_map` (default): the film at ``film_value``; outside solids the pore
   (φ < ½) at ``pore_value`` and the grain half of every interface graded as
-  ``film_value · 2(1 - φ)``; inside solids ``film_value · min(1, φ / η_criterion)``. Every
+  ``film_value · [2(1 - φ)]²``; inside solids ``film_value · min(1, φ / η_criterion)²``. Every
   cell with 0 < φ < 1, where dissolution or precipitation puts or takes solute, has κ_c > 0
-  and a path of diffusive cells to the pore and the film: nothing is trapped. The grading
-  keeps the extra transport small (it vanishes in the grain bulk and the plate bulk).
+  and a path of diffusive cells to the pore and the film: nothing is trapped. The square
+  (an Archie-like law in the local fluid fraction) keeps the band thin: a linear grading lets
+  the grain's tail cells (η ≈ 0.999) act as a solute reservoir that slows the exchange of a
+  flat surface by 14 % against the sharp-interface rate; the square gives -4 % … -2 %
+  (``pfdem verify flat_precipitation flat_dissolution``).
 - :func:`legacy_map` (pfdem ≤ 0.1): pore (φ < ½ outside solids) at ``pore_value``, the film
   at ``film_value``, 0 elsewhere. With harmonic face means every cell with φ > ½ above the
   plate and every plate cell below the criterion is cut off (issue 8).
@@ -89,10 +92,10 @@ def connected_map(
 
     With φ = Σ η (clipped), S the solid mask and F the film mask::
 
-        κ_c = film_value                          in F
-            = pore_value                          outside S ∪ F where φ < ½
-            = film_value · 2 (1 - φ)              outside S ∪ F where φ ≥ ½
-            = film_value · min(1, φ / criterion)  in S outside F
+        κ_c = film_value                           in F
+            = pore_value                           outside S ∪ F where φ < ½
+            = film_value · [2 (1 - φ)]²            outside S ∪ F where φ ≥ ½
+            = film_value · min(1, φ / criterion)²  in S outside F
 
     Parameters
     ----------
@@ -110,8 +113,8 @@ def connected_map(
         raise ValueError(f"criterion must be in (0, 1), got {criterion}")
     phi = solid_fraction(eta)
     solid = _check(phi, film, solid_mask, (film_value, pore_value))
-    fluid_side = np.where(phi < 0.5, pore_value, film_value * 2.0 * (1.0 - phi))
-    in_solid = film_value * np.minimum(1.0, phi / criterion)
+    fluid_side = np.where(phi < 0.5, pore_value, film_value * (2.0 * (1.0 - phi)) ** 2)
+    in_solid = film_value * np.minimum(1.0, phi / criterion) ** 2
     kappa = np.where(solid, in_solid, fluid_side)
     return np.asarray(np.where(film, film_value, kappa))
 

@@ -18,6 +18,7 @@ from pfdem.verification.diffusion_modes import (
     case_diffusion_axisymmetric,
     case_diffusion_cartesian,
 )
+from pfdem.verification.flat_exchange import case_flat_dissolution, case_flat_precipitation
 from pfdem.verification.front_velocity import case_front_velocity
 from pfdem.verification.mass_conservation import case_mass_conservation
 from pfdem.verification.pfhub_bm7 import case_pfhub_bm7
@@ -36,6 +37,8 @@ CASES: dict[str, CaseFunction] = {
     "diffusion_axisymmetric": case_diffusion_axisymmetric,
     "mass_conservation": case_mass_conservation,
     "tilt_sign": case_tilt_sign,
+    "flat_precipitation": case_flat_precipitation,
+    "flat_dissolution": case_flat_dissolution,
 }
 """Every registered case, in the order ``pfdem verify`` runs them."""
 
