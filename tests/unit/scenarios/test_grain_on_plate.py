@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 
 import numpy as np
@@ -32,7 +33,7 @@ def test_initial_coupling_seats_the_grain(examples_dir):
     scenario.couple()
     assert scenario.dem_status == "CONVERGED"
     c = scenario.contact
-    assert c["normal_force_n"] == pytest.approx(1.5, rel=0.02)
+    assert c["normal_force_n"] == pytest.approx(1.0, rel=0.02)
     # the zone is where η >= 0.1: the disc's η = 0.1 level lies δ atanh(0.8) outside its
     # η = 0.5 radius (δ = √(2κ/h)); its chord at the plate is 2 √(2 R' d' - d'^2)
     dx = 2.5e-6
@@ -113,3 +114,79 @@ def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monk
         crash_step=40,
     )
     assert resumed.summary["final_strain"] == reference.summary["final_strain"]
+
+
+def test_contact_width_from_zone_and_from_dem_overlap(examples_dir):
+    scenario = GrainOnPlate(load_config(examples_dir / "grain_on_plate.toml", SHORT))
+    scenario.couple()
+    c = scenario.contact
+    # the DEM overlap is the η = ½ polygon's: narrower than the η ≥ 0.1 zone (issue 8: 1.4-1.9×)
+    ratio = c["contact_width_m"] / c["overlap_width_m"]
+    assert 1.2 < ratio < 2.2
+    assert c["overlap_pressure_pa"] == pytest.approx(
+        c["normal_force_n"] / (c["overlap_width_m"] * 100e-6)
+    )
+    # the chord of the η = ½ disc at the plate: 2 √(2 R d - d²) within the polygon's error
+    d = penetration_for_overlap(100e-6, 0.016)
+    assert c["overlap_width_m"] == pytest.approx(2 * math.sqrt(2 * 100e-6 * d - d * d), rel=0.1)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("grain_on_plate.force_n=0", r"force_n = 0.* > 0"),
+        ("grain_on_plate.contact_criterion=1.0", r"contact_criterion = 1.0 .*< 1"),
+        ("grain_on_plate.contact_criterion=0", r"contact_criterion = 0.* > 0"),
+        ("grain_on_plate.initial_overlap_fraction=0", r"initial_overlap_fraction = 0.* > 0"),
+        ("grain_on_plate.coupling_interval_s=1e7", r"coupling_interval_s = 1e\+07 s is longer"),
+        ("grain_on_plate.coupling_interval_s=1", r"coupling_interval_s = 1 s is shorter"),
+        ("grain_on_plate.diffusivity_map='other'", r"diffusivity_map = 'other'.*connected"),
+    ],
+)
+def test_bad_scenario_input_is_refused_before_compute(examples_dir, override, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(examples_dir / "grain_on_plate.toml", [*SHORT, override])
+
+
+def test_dem_that_does_not_converge_stops_the_run_with_its_checkpoint(
+    examples_dir, tmp_path, monkeypatch
+):
+    from pfdem.driver.simulation import SimulationDivergedError
+    from pfdem.scenarios.grain_on_plate import scenario as module
+
+    calls = {"n": 0}
+    original = module.GrainOnPlate.dem_equilibrium
+
+    def failing_later(self, vertices):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise module.DEMEquilibriumError("NOT_CONVERGED", "DEM equilibrium NOT_CONVERGED")
+        return original(self, vertices)
+
+    monkeypatch.setattr(module.GrainOnPlate, "dem_equilibrium", failing_later)
+    out = tmp_path / "dem"
+    with pytest.raises(SimulationDivergedError, match="NOT_CONVERGED"):
+        pfdem.run(
+            examples_dir / "grain_on_plate.toml",
+            out,
+            [*SHORT, "run.end_time_s=43200", "output.checkpoint_interval_s=10000"],
+        )
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "failed" and "NOT_CONVERGED" in meta["error"]
+    monkeypatch.setattr(module.GrainOnPlate, "dem_equilibrium", original)
+    from pfdem.api import resume
+
+    resumed = resume(out)
+    assert resumed.summary["status"] == "completed"
+
+
+def test_real_dem_non_convergence_raises(examples_dir):
+    config = load_config(
+        examples_dir / "grain_on_plate.toml", [*SHORT, "grain_on_plate.dem_max_iterations=100"]
+    )
+    scenario = GrainOnPlate(config)
+    from pfdem.scenarios.grain_on_plate.scenario import DEMEquilibriumError
+
+    with pytest.raises(DEMEquilibriumError) as info:
+        scenario.couple()
+    assert info.value.status != "CONVERGED" and scenario.couplings == 0

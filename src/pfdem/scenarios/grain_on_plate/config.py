@@ -10,6 +10,26 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from pfdem.config import Config, Section, param, require
+from pfdem.phasefield.free_energy import gradient_coefficient
+
+LAPLACIAN_BOUND_2D = 8.0
+"""Gershgorin bound of the 5-point Laplacian (unit spacing) that sets the largest model step."""
+
+
+def largest_step_s(config: Config) -> float:
+    """The model's step without tilt, 2 s / (ρ κ + 2h) / L, capped by ``dt_max_s`` [s].
+
+    No step of a run is longer (:class:`pfdem.phasefield.model.PhaseFieldModel`).
+    """
+    pf, num = config.phase_field, config.numerics
+    kappa = gradient_coefficient(pf.barrier_height, pf.interface_width_cells)
+    step = (
+        num.stability_safety
+        * 2.0
+        / (LAPLACIAN_BOUND_2D * kappa + 2.0 * pf.barrier_height)
+        / pf.mobility_per_s
+    )
+    return step if num.dt_max_s is None else min(step, num.dt_max_s)
 
 
 @dataclass(frozen=True)
@@ -23,7 +43,9 @@ class GrainOnPlateSection(Section):
     initial_overlap_fraction: float = param(
         0.016, doc="initial overlap volume / grain volume (paper: 1.6 %)", gt=0.0, lt=0.5
     )
-    force_n: float = param(1.5, doc="constant force pressing the grain on the plate [N]", gt=0.0)
+    force_n: float = param(
+        1.0, doc="constant force pressing the grain on the plate [N] (reference code: 1 N)", gt=0.0
+    )
     plate_thickness_m: float = param(50e-6, doc="thickness of the plate [m]", gt=0.0)
     margin_m: float = param(
         50e-6, doc="pore space between the grain and the domain's sides and top [m]", gt=0.0
@@ -74,6 +96,19 @@ class GrainOnPlateSection(Section):
             self.margin_m / self.cell_size_m >= 2 * w,
             f"grain_on_plate.margin_m = {self.margin_m:g} m must hold 2 interface widths "
             f"({2 * w * self.cell_size_m:g} m)",
+        )
+        end = config.run.end_time_s
+        require(
+            self.coupling_interval_s <= end,
+            f"grain_on_plate.coupling_interval_s = {self.coupling_interval_s:g} s is longer "
+            f"than the run (run.end_time_s = {end:g} s): allowed one model step "
+            f"({largest_step_s(config):.4g} s) to {end:g} s",
+        )
+        step = largest_step_s(config)
+        require(
+            self.coupling_interval_s >= step,
+            f"grain_on_plate.coupling_interval_s = {self.coupling_interval_s:g} s is shorter "
+            f"than one model step ({step:.4g} s): allowed {step:.4g} s to {end:g} s",
         )
         require(
             self.plate_thickness_m >= 0.25 * self.grain_radius_m,

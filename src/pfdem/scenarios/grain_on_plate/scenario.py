@@ -8,18 +8,22 @@ exchange a named function of :mod:`pfdem.coupling`:
    law F_n = k_n V with k_n = F / V₀ so the initial overlap is ``initial_overlap_fraction``);
 3. η moved by the DEM displacement (:func:`move_phase_map`, bilinear);
 4. contact zone (η ≥ η_criterion inside the plate), its width along the plate (sub-cell ends),
-   P = F_n / S_c, a_s = exp(P V_m/RT) in the contact, 1 elsewhere;
+   P = F_n / S_c, a_s = exp(P V_m/RT) in the contact, 1 elsewhere; the width of the DEM overlap
+   polygon and F_n over it are reported beside them (``overlap_width_m``,
+   ``overlap_pressure_pa``) but do not drive a_s: a_s acts on the zone's cells, so P is the
+   force over the zone's surface (docs/grain_on_plate.md);
 5. κ_c map (:mod:`pfdem.coupling.diffusivity_map`, ``diffusivity_map``): film value
    κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that in the pore; by default
    ("connected") every interface cell is diffusive, "legacy" cuts off the grain half of the
    interface and the plate outside the contact, "authors" is the reference code's dilated map;
    solute left in cells of κ_c = 0 is moved to the nearest diffusive cell (connected, authors).
 
-Between couplings the phase field runs with these maps. The domain is closed; the change of
-∫η made by the interpolation of step 3 is booked as a source in the mass balance. The
-vertical strain is ε = Δy / 2R from the first equilibrium (which only seats the polygon), not
-Δy / 4R as the reference computed it. Time is the elapsed simulated time (the reference summed
-step sizes, 200 × too small).
+Between couplings the phase field runs with these maps. A DEM equilibrium that does not
+converge stops the run (:class:`DEMEquilibriumError`) before anything of it is used. The
+domain is closed; the change of ∫η made by the interpolation of step 3 is booked as a source
+in the mass balance. The vertical strain is ε = Δy / 2R from the first equilibrium (which only
+seats the polygon), not Δy / 4R as the reference computed it. Time is the elapsed simulated
+time (the reference summed step sizes, 200 × too small).
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from pfdem.coupling.diffusivity_map import (
     stranded_excess,
 )
 from pfdem.coupling.pf_to_dem import grain_polygon
+from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
@@ -72,6 +77,22 @@ def penetration_for_overlap(radius: float, fraction: float) -> float:
         )
 
     return float(brentq(excess, 0.0, radius))
+
+
+class DEMEquilibriumError(SimulationDivergedError):
+    """The DEM equilibrium of a coupling did not converge; the run stops before it is used."""
+
+    def __init__(self, status: str, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+def overlap_width(polygons: list[NDArray[np.float64]]) -> float:
+    """Extent along the plate (axis 0) of the DEM overlap polygons [their length unit]."""
+    if not polygons:
+        return 0.0
+    x = np.concatenate([p[:, 0] for p in polygons])
+    return float(x.max() - x.min())
 
 
 class GrainOnPlate(Scenario):
@@ -125,8 +146,16 @@ class GrainOnPlate(Scenario):
         self.coupling_mass_error = 0.0
 
     # -- the coupling loop --------------------------------------------------------------------
-    def dem_equilibrium(self, vertices_m: NDArray[np.float64]) -> tuple[float, float, str]:
-        """Vertical displacement [m] and normal force [N] of the grain at equilibrium."""
+    def dem_equilibrium(self, vertices_m: NDArray[np.float64]) -> tuple[float, float, str, float]:
+        """Vertical displacement [m], normal force [N], status and overlap width [m] at
+        equilibrium.
+
+        Raises
+        ------
+        DEMEquilibriumError
+            when the equilibrium did not converge (nothing of the state has changed yet, so
+            the last checkpoint stays a good one).
+        """
         from pfdem.dem import Body, ContactLaw, DEMSystem, Polygon, plate, relax_to_equilibrium
 
         s, dx = self.s, self.s.cell_size_m
@@ -145,22 +174,24 @@ class GrainOnPlate(Scenario):
             system, s.force_n, monitor_body=1, max_iterations=s.dem_max_iterations
         )
         if result.status.name != "CONVERGED":
-            log.warning(
-                "DEM equilibrium %s after %d iterations: %s",
+            raise DEMEquilibriumError(
                 result.status.name,
-                result.iterations,
-                result.message,
+                f"DEM equilibrium {result.status.name} after {result.iterations} iterations at "
+                f"t = {self.time_s:.6g} s (coupling {self.couplings}): {result.message}; the "
+                f"run stops and keeps its last good checkpoint (raise "
+                f"grain_on_plate.dem_max_iterations and resume)",
             )
         move = system.displacement(1)
-        contacts = system.contacts(with_polygons=False)
+        contacts = system.contacts(with_polygons=True)
         force = float(sum(c.normal_force for c in contacts))
-        return float(move.translation[1]), force, result.status.name
+        width = overlap_width([p for c in contacts for p in c.overlap_polygons])
+        return float(move.translation[1]), force, result.status.name, width
 
     def couple(self) -> None:
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
         vertices = grain_polygon(model.eta[0], s.n_vertices, spacing=dx)
-        dy, force, self.dem_status = self.dem_equilibrium(vertices)
+        dy, force, self.dem_status, dem_width_m = self.dem_equilibrium(vertices)
         before = float(self.grid.integrate(model.eta[0]))
         model.eta[0] = move_phase_map(model.eta[0], (0.0, dy), spacing=dx)
         self.remap_mass += model.params.beta * (before - float(self.grid.integrate(model.eta[0])))
@@ -173,6 +204,9 @@ class GrainOnPlate(Scenario):
         width_m = contact_width_interpolated(model.eta[0], zone, s.contact_criterion, dx)
         chem = self.config.chemistry
         pressure = contact_pressure(force, width_m, s.thickness_m) if width_m > 0 else 0.0
+        dem_pressure = (
+            contact_pressure(force, dem_width_m, s.thickness_m) if dem_width_m > 0 else 0.0
+        )
         a_s = float(
             solid_activity(
                 pressure,
@@ -188,6 +222,8 @@ class GrainOnPlate(Scenario):
             "solid_activity": a_s,
             "contact_width_m": width_m,
             "normal_force_n": force,
+            "overlap_width_m": dem_width_m,
+            "overlap_pressure_pa": dem_pressure,
         }
         self.couplings += 1
 
@@ -247,6 +283,8 @@ class GrainOnPlate(Scenario):
             "solid_activity": self.contact["solid_activity"],
             "contact_width_m": self.contact["contact_width_m"],
             "normal_force_n": self.contact["normal_force_n"],
+            "overlap_width_m": self.contact["overlap_width_m"],
+            "overlap_pressure_pa": self.contact["overlap_pressure_pa"],
             "pore_supersaturation": self.pore_supersaturation(),
             "grain_area_m2": area,
             "stranded_fraction": self.stranded_fraction,
