@@ -1,444 +1,52 @@
-"""Least-squares fits of campaign results (paper §2.3-2.4 and §3 "Results").
+"""The fitting interface of pfdem (one import for campaigns, calibration and scenarios).
 
-Three models of a swept quantity ``y`` against a parameter ``X``:
+The fits live in modules of one subject each:
 
-* proportional ``y = a X`` -- ordinary least squares through the origin;
-* linear ``y = a X + b`` -- ordinary least squares;
-* power ``y = a X^b`` -- nonlinear least squares on ``y`` itself (Levenberg-Marquardt,
-  :func:`scipy.optimize.curve_fit`), started from the log-log least-squares fit. Fitting in
-  ``y``-space minimises the same residuals as the two other models, so the three R² compare
-  directly; ``method="loglog"`` gives the log-log fit instead (R² still reported in
-  ``y``-space).
-
-Every fit returns a :class:`Fit`: parameters, standard errors from the residual variance
-``s² = SSR / (n - p)`` and the (linearised) covariance, 95 % confidence intervals
-``θ ± t_{0.975, n-p} se(θ)`` (Student's t), and ``R² = 1 - SSR / Σ(y - ȳ)²``. The same
-centred R² is used for the fit through the origin, so a proportional fit that is worse than
-the mean reads as R² < 0.
-
-:func:`fit_spiers` fits the Spiers settlement law ``ε(t) = ((n+1) k t)^{1/(n+1)}`` (paper
-eq. "Spiers Equation Solution"), and :func:`sim_vs_theory` the "simulated vs theory" check of
-§2.3: ``y_theory = α f`` with ``f`` a product of powers of the parameters
-(:func:`theory_shape`) and α from the mean of ``y_sim / f``; it reports the mean and largest
-relative errors ``|y_sim - y_theory| / |y_theory|``.
+- :mod:`pfdem.analysis.regression`: proportional, linear and power least squares
+  (:class:`Fit`);
+- :mod:`pfdem.analysis.spiers`: the Spiers creep law, its windows, the finite-initial-contact
+  form and local exponents;
+- :mod:`pfdem.analysis.theory`: simulated against theory (paper §2.3).
 """
 
 from __future__ import annotations
 
-import math
-import warnings
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from pfdem.analysis.regression import (
+    FIT_MODELS,
+    Fit,
+    FitModel,
+    fit_linear,
+    fit_model,
+    fit_power,
+    fit_proportional,
+)
+from pfdem.analysis.spiers import (
+    SPIERS_WINDOWS,
+    SpiersFit,
+    SpiersOffsetFit,
+    fit_spiers,
+    fit_spiers_offset,
+    fit_spiers_windows,
+    local_exponents,
+)
+from pfdem.analysis.theory import SimVsTheory, sim_vs_theory, theory_shape
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from scipy import optimize, stats
-
-FitModel = Literal["proportional", "linear", "power"]
-FIT_MODELS: tuple[FitModel, ...] = ("proportional", "linear", "power")
-
-_FORMULAS: dict[str, str] = {
-    "proportional": "y = a X",
-    "linear": "y = a X + b",
-    "power": "y = a X^b",
-}
-
-
-@dataclass(frozen=True)
-class Fit:
-    """Result of a least-squares fit.
-
-    Attributes
-    ----------
-    model : ``"proportional"``, ``"linear"`` or ``"power"``
-    params : fitted parameters by name (``a``, and ``b`` for linear/power), units of y and X
-    stderr : standard error of each parameter (NaN when ``dof == 0``)
-    ci95 : 95 % confidence interval ``(low, high)`` of each parameter (NaN when ``dof == 0``)
-    r_squared : ``1 - SSR / Σ(y - ȳ)²`` of the fitted curve on ``y``
-    n_points : number of data points
-    dof : residual degrees of freedom ``n - p``
-    method : how it was fitted (``"ols"``, ``"nonlinear"``, ``"loglog"``)
-    """
-
-    model: str
-    params: dict[str, float]
-    stderr: dict[str, float]
-    ci95: dict[str, tuple[float, float]]
-    r_squared: float
-    n_points: int
-    dof: int
-    method: str
-    formula: str = field(default="")
-
-    def predict(self, x: ArrayLike) -> NDArray[np.float64]:
-        """Evaluate the fitted model at ``x``."""
-        return _evaluate(self.model, self.params, np.asarray(x, dtype=float))
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready representation (as written to ``fits.json``)."""
-        return {
-            "model": self.model,
-            "formula": self.formula,
-            "method": self.method,
-            "params": dict(self.params),
-            "stderr": dict(self.stderr),
-            "ci95": {k: list(v) for k, v in self.ci95.items()},
-            "r_squared": self.r_squared,
-            "n_points": self.n_points,
-            "dof": self.dof,
-        }
-
-
-def _evaluate(
-    model: str, params: Mapping[str, float], x: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    if model == "proportional":
-        return params["a"] * x
-    if model == "linear":
-        return params["a"] * x + params["b"]
-    if model == "power":
-        return params["a"] * np.power(x, params["b"])
-    raise ValueError(f"unknown fit model {model!r}; valid: {', '.join(FIT_MODELS)}")
-
-
-def _as_xy(
-    x: ArrayLike, y: ArrayLike, n_params: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    xa = np.asarray(x, dtype=float).ravel()
-    ya = np.asarray(y, dtype=float).ravel()
-    if xa.shape != ya.shape:
-        raise ValueError(f"x and y must have the same length, got {xa.size} and {ya.size}")
-    if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(ya))):
-        raise ValueError("x and y must be finite")
-    if xa.size < n_params:
-        raise ValueError(f"need at least {n_params} points for this fit, got {xa.size}")
-    return xa, ya
-
-
-def _r_squared(y: NDArray[np.float64], y_fit: NDArray[np.float64]) -> float:
-    ssr = float(np.sum((y - y_fit) ** 2))
-    sst = float(np.sum((y - y.mean()) ** 2))
-    if sst == 0.0:
-        return 1.0 if ssr == 0.0 else -math.inf
-    return 1.0 - ssr / sst
-
-
-def _finish(
-    model: str,
-    names: tuple[str, ...],
-    theta: NDArray[np.float64],
-    cov_unscaled: NDArray[np.float64] | None,
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    method: str,
-) -> Fit:
-    """Standard errors, CIs and R² from the parameters and ``(JᵀJ)⁻¹``."""
-    params = {n: float(v) for n, v in zip(names, theta, strict=True)}
-    y_fit = _evaluate(model, params, x)
-    n, p = x.size, len(names)
-    dof = n - p
-    if dof > 0 and cov_unscaled is not None:
-        s2 = float(np.sum((y - y_fit) ** 2)) / dof
-        se = np.sqrt(np.clip(np.diag(cov_unscaled) * s2, 0.0, None))
-        t = float(stats.t.ppf(0.975, dof))
-    else:
-        se = np.full(p, np.nan)
-        t = np.nan
-    stderr = {nm: float(s) for nm, s in zip(names, se, strict=True)}
-    ci95 = {nm: (params[nm] - t * stderr[nm], params[nm] + t * stderr[nm]) for nm in names}
-    return Fit(
-        model=model,
-        params=params,
-        stderr=stderr,
-        ci95=ci95,
-        r_squared=_r_squared(y, y_fit),
-        n_points=n,
-        dof=dof,
-        method=method,
-        formula=_FORMULAS[model],
-    )
-
-
-def fit_proportional(x: ArrayLike, y: ArrayLike) -> Fit:
-    """Fit ``y = a X`` by least squares through the origin: ``a = Σxy / Σx²``.
-
-    ``se(a) = s / sqrt(Σx²)`` with ``s² = SSR / (n - 1)``.
-
-    Examples
-    --------
-    >>> fit_proportional([1.0, 2.0, 3.0], [2.0, 4.0, 6.0]).params["a"]
-    2.0
-    """
-    xa, ya = _as_xy(x, y, 1)
-    sxx = float(np.dot(xa, xa))
-    if sxx == 0.0:
-        raise ValueError("proportional fit needs at least one non-zero x")
-    a = float(np.dot(xa, ya)) / sxx
-    return _finish("proportional", ("a",), np.array([a]), np.array([[1.0 / sxx]]), xa, ya, "ols")
-
-
-def fit_linear(x: ArrayLike, y: ArrayLike) -> Fit:
-    """Fit ``y = a X + b`` by ordinary least squares (covariance ``s² (AᵀA)⁻¹``).
-
-    Examples
-    --------
-    >>> f = fit_linear([0.0, 1.0, 2.0], [1.0, 3.0, 5.0])
-    >>> round(f.params["a"], 12), round(f.params["b"], 12)
-    (2.0, 1.0)
-    """
-    xa, ya = _as_xy(x, y, 2)
-    design = np.column_stack([xa, np.ones_like(xa)])
-    if np.ptp(xa) == 0.0:
-        raise ValueError("linear fit needs at least two distinct x values")
-    theta, *_ = np.linalg.lstsq(design, ya, rcond=None)
-    cov = np.linalg.inv(design.T @ design)
-    return _finish("linear", ("a", "b"), np.asarray(theta, dtype=float), cov, xa, ya, "ols")
-
-
-def fit_power(
-    x: ArrayLike, y: ArrayLike, *, method: Literal["nonlinear", "loglog"] = "nonlinear"
-) -> Fit:
-    """Fit ``y = a X^b``; needs ``X > 0`` and ``y > 0``.
-
-    ``method="loglog"`` is ordinary least squares of ``ln y = ln a + b ln X`` (the standard
-    error of ``a`` by the delta method, ``se(a) = a se(ln a)``, its CI ``exp`` of the CI of
-    ``ln a``). ``method="nonlinear"`` (default) refines it by least squares on ``y`` and
-    takes the covariance from the Jacobian at the optimum.
-
-    Examples
-    --------
-    >>> f = fit_power([1.0, 2.0, 4.0], [3.0, 12.0, 48.0])
-    >>> round(f.params["a"], 9), round(f.params["b"], 9)
-    (3.0, 2.0)
-    """
-    xa, ya = _as_xy(x, y, 2)
-    if np.any(xa <= 0.0) or np.any(ya <= 0.0):
-        raise ValueError("power fit needs x > 0 and y > 0")
-    lx, ly = np.log(xa), np.log(ya)
-    if np.ptp(lx) == 0.0:
-        raise ValueError("power fit needs at least two distinct x values")
-    design = np.column_stack([lx, np.ones_like(lx)])
-    (b0, lna0), *_ = np.linalg.lstsq(design, ly, rcond=None)
-    if method == "loglog":
-        params = {"a": float(np.exp(lna0)), "b": float(b0)}
-        y_fit = _evaluate("power", params, xa)
-        dof = xa.size - 2
-        if dof > 0:
-            s2 = float(np.sum((ly - design @ np.array([b0, lna0])) ** 2)) / dof
-            cov = np.linalg.inv(design.T @ design) * s2
-            se_b, se_lna = float(np.sqrt(cov[0, 0])), float(np.sqrt(cov[1, 1]))
-            t = float(stats.t.ppf(0.975, dof))
-        else:
-            se_b = se_lna = t = math.nan
-        return Fit(
-            model="power",
-            params=params,
-            stderr={"a": params["a"] * se_lna, "b": se_b},
-            ci95={
-                "a": (float(np.exp(lna0 - t * se_lna)), float(np.exp(lna0 + t * se_lna))),
-                "b": (b0 - t * se_b, b0 + t * se_b),
-            },
-            r_squared=_r_squared(ya, y_fit),
-            n_points=xa.size,
-            dof=dof,
-            method="loglog",
-            formula=_FORMULAS["power"],
-        )
-    if method != "nonlinear":
-        raise ValueError(f"method must be 'nonlinear' or 'loglog', got {method!r}")
-    # Fit in scaled variables (x/x_ref, y/y_ref) so that a ~ 1 whatever the SI magnitudes.
-    x_ref, y_ref = float(np.exp(lx.mean())), float(np.exp(ly.mean()))
-    xs, ys = xa / x_ref, ya / y_ref
-    a0s = float(np.exp(lna0)) * x_ref**b0 / y_ref
-    with warnings.catch_warnings():  # the covariance is computed below, from the Jacobian
-        warnings.simplefilter("ignore", optimize.OptimizeWarning)
-        popt, _ = optimize.curve_fit(
-            lambda t, a, b: a * np.power(t, b), xs, ys, p0=(a0s, b0), maxfev=10_000
-        )
-    a_s, b = float(popt[0]), float(popt[1])
-    a = a_s * y_ref / x_ref**b
-    # Unscaled (JᵀJ)⁻¹ in the original parameters: J = [X^b, a X^b ln X].
-    jac = np.column_stack([np.power(xa, b), a * np.power(xa, b) * lx])
-    try:
-        cov_unscaled = np.linalg.inv(jac.T @ jac)
-    except np.linalg.LinAlgError:
-        cov_unscaled = None
-    return _finish("power", ("a", "b"), np.array([a, b]), cov_unscaled, xa, ya, "nonlinear")
-
-
-def fit_model(model: str, x: ArrayLike, y: ArrayLike) -> Fit:
-    """Fit one of :data:`FIT_MODELS` by name."""
-    if model == "proportional":
-        return fit_proportional(x, y)
-    if model == "linear":
-        return fit_linear(x, y)
-    if model == "power":
-        return fit_power(x, y)
-    raise ValueError(f"unknown fit model {model!r}; valid: {', '.join(FIT_MODELS)}")
-
-
-@dataclass(frozen=True)
-class SpiersFit:
-    """Fit of ``ε(t) = ((n+1) k t)^{1/(n+1)}`` (paper §3 "Results").
-
-    Attributes
-    ----------
-    n : slowdown exponent (dimensionless)
-    k : rate factor [1/s] (``ε̇ = k / εⁿ``)
-    r : correlation coefficient between ε and the fitted ε (the paper's "≈ 0.997")
-    r_squared : ``1 - SSR / Σ(ε - ε̄)²``
-    stderr : standard errors of ``n`` and ``k`` (delta method from the power fit)
-    power : the underlying fit ``ε = a t^b`` with ``b = 1/(n+1)``, ``a = ((n+1) k)^b``
-    """
-
-    n: float
-    k: float
-    r: float
-    r_squared: float
-    stderr: dict[str, float]
-    power: Fit
-
-    def predict(self, t: ArrayLike) -> NDArray[np.float64]:
-        """ε at times ``t`` [s]."""
-        return np.power((self.n + 1.0) * self.k * np.asarray(t, dtype=float), 1.0 / (self.n + 1.0))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "model": "spiers",
-            "formula": "eps = ((n+1) k t)^(1/(n+1))",
-            "n": self.n,
-            "k_per_s": self.k,
-            "r": self.r,
-            "r_squared": self.r_squared,
-            "stderr": dict(self.stderr),
-            "power": self.power.to_dict(),
-        }
-
-
-def fit_spiers(t: ArrayLike, eps: ArrayLike) -> SpiersFit:
-    """Fit the Spiers creep law ``ε = ((n+1) k t)^{1/(n+1)}`` to a strain history.
-
-    The law is the power ``ε = a t^b`` with ``b = 1/(n+1)`` and ``a = ((n+1) k)^b``, so it is
-    fitted with :func:`fit_power` (nonlinear least squares on ε) and converted:
-    ``n = 1/b - 1``, ``k = a^{1/b} b``. Points with ``t <= 0`` or ``ε <= 0`` (the start of the
-    run) are dropped.
-
-    Parameters
-    ----------
-    t : times [s], shape (m,)
-    eps : vertical strain ε = Δy / 2R (dimensionless), shape (m,)
-    """
-    ta = np.asarray(t, dtype=float).ravel()
-    ea = np.asarray(eps, dtype=float).ravel()
-    if ta.shape != ea.shape:
-        raise ValueError(f"t and eps must have the same length, got {ta.size} and {ea.size}")
-    keep = (ta > 0.0) & (ea > 0.0)
-    if keep.sum() < 3:
-        raise ValueError("Spiers fit needs at least three points with t > 0 and eps > 0")
-    power = fit_power(ta[keep], ea[keep])
-    a, b = power.params["a"], power.params["b"]
-    n = 1.0 / b - 1.0
-    k = a ** (1.0 / b) * b
-    # Delta method: dn/db = -1/b²; ln k = ln(a)/b + ln b, so dk/da = k/(a b) and
-    # dk/db = k (1/b - ln(a)/b²).
-    se_a, se_b = power.stderr["a"], power.stderr["b"]
-    se_n = se_b / b**2
-    se_k = math.hypot(k / (a * b) * se_a, k * (1.0 / b - math.log(a) / b**2) * se_b)
-    fitted = power.predict(ta[keep])
-    r = float(np.corrcoef(ea[keep], fitted)[0, 1])
-    return SpiersFit(
-        n=n, k=k, r=r, r_squared=power.r_squared, stderr={"n": se_n, "k": se_k}, power=power
-    )
-
-
-def theory_shape(
-    features: Mapping[str, ArrayLike], exponents: Mapping[str, float]
-) -> NDArray[np.float64]:
-    """``f = Π_j features[j] ** exponents[j]``, the parameter dependence of a theory.
-
-    For the diffusion-limited indentation (paper eq. "strain rate diffusion")
-    ``exponents = {"kappa_w": 1, "c_eq": 1, "P": 1.4, "d": -2}``.
-    """
-    missing = sorted(set(exponents) - set(features))
-    if missing:
-        raise KeyError(f"theory needs feature(s) {', '.join(missing)}")
-    if not exponents:
-        raise ValueError("theory needs at least one factor")
-    out: NDArray[np.float64] | None = None
-    for name, power in exponents.items():
-        term = np.power(np.asarray(features[name], dtype=float), float(power))
-        out = term if out is None else out * term
-    assert out is not None
-    return out
-
-
-@dataclass(frozen=True)
-class SimVsTheory:
-    """Simulated vs theory (paper §2.3): ``y_theory = α f``.
-
-    Attributes
-    ----------
-    alpha : the coefficient α (units of y / units of f)
-    y_theory : α f, shape (m,)
-    relative_error : ``|y_sim - y_theory| / |y_theory|``, shape (m,)
-    mean_relative_error, max_relative_error : their mean and largest value
-    alpha_from : ``"mean"`` (α = mean of y_sim / f) or ``"given"``
-    """
-
-    alpha: float
-    y_theory: NDArray[np.float64]
-    relative_error: NDArray[np.float64]
-    mean_relative_error: float
-    max_relative_error: float
-    alpha_from: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "alpha": self.alpha,
-            "alpha_from": self.alpha_from,
-            "y_theory": self.y_theory.tolist(),
-            "relative_error": self.relative_error.tolist(),
-            "mean_relative_error": self.mean_relative_error,
-            "max_relative_error": self.max_relative_error,
-        }
-
-
-def sim_vs_theory(y_sim: ArrayLike, shape: ArrayLike, *, alpha: float | None = None) -> SimVsTheory:
-    """Compare simulated values with ``α f`` (paper §2.3).
-
-    Parameters
-    ----------
-    y_sim : simulated values, shape (m,)
-    shape : the theory's parameter dependence ``f`` (e.g. from :func:`theory_shape`), shape (m,)
-    alpha : fixed α; default: α = mean(y_sim / f), "estimated from the average of the
-        different data" as the paper does
-
-    Examples
-    --------
-    >>> r = sim_vs_theory([2.0, 4.2, 5.8], [1.0, 2.0, 3.0])
-    >>> round(r.alpha, 6), round(r.max_relative_error, 4)
-    (2.011111, 0.0442)
-    """
-    ys = np.asarray(y_sim, dtype=float).ravel()
-    fs = np.asarray(shape, dtype=float).ravel()
-    if ys.shape != fs.shape or ys.size == 0:
-        raise ValueError(
-            f"y_sim and shape must have the same non-zero length, got {ys.size}, {fs.size}"
-        )
-    if np.any(fs == 0.0) or not np.all(np.isfinite(fs)):
-        raise ValueError("theory shape must be finite and non-zero")
-    if alpha is None:
-        alpha_value, alpha_from = float(np.mean(ys / fs)), "mean"
-    else:
-        alpha_value, alpha_from = float(alpha), "given"
-    y_theory = alpha_value * fs
-    rel = np.abs(ys - y_theory) / np.abs(y_theory)
-    return SimVsTheory(
-        alpha=alpha_value,
-        y_theory=y_theory,
-        relative_error=rel,
-        mean_relative_error=float(rel.mean()),
-        max_relative_error=float(rel.max()),
-        alpha_from=alpha_from,
-    )
+__all__ = [
+    "FIT_MODELS",
+    "SPIERS_WINDOWS",
+    "Fit",
+    "FitModel",
+    "SimVsTheory",
+    "SpiersFit",
+    "SpiersOffsetFit",
+    "fit_linear",
+    "fit_model",
+    "fit_power",
+    "fit_proportional",
+    "fit_spiers",
+    "fit_spiers_offset",
+    "fit_spiers_windows",
+    "local_exponents",
+    "sim_vs_theory",
+    "theory_shape",
+]

@@ -190,3 +190,26 @@ def test_real_dem_non_convergence_raises(examples_dir):
     with pytest.raises(DEMEquilibriumError) as info:
         scenario.couple()
     assert info.value.status != "CONVERGED" and scenario.couplings == 0
+
+
+def test_run_stops_at_the_stop_strain(examples_dir, tmp_path):
+    result = pfdem.run(
+        examples_dir / "grain_on_plate.toml",
+        tmp_path / "stop",
+        [*SHORT, "grain_on_plate.stop_strain=0.004"],
+    )
+    s = result.summary
+    assert "stop_strain" in s["stop_reason"] and s["end_time_s"] < 86400
+    assert 0.004 <= s["final_strain"] < 0.006
+
+
+def test_summary_reports_every_spiers_window(examples_dir, tmp_path):
+    s = pfdem.run(examples_dir / "grain_on_plate.toml", tmp_path / "w", SHORT).summary
+    for key in ("spiers_n_whole", "spiers_n_eps_le_0.05", "spiers_n_late", "spiers_offset_n"):
+        assert math.isfinite(s[key]), key
+    lo, hi = s["spiers_n_ci95"]
+    assert lo < s["spiers_n"] < hi
+    assert s["spiers_offset_eps0"] == pytest.approx(
+        penetration_for_overlap(100e-6, 0.016) / 200e-6, rel=1e-12
+    )
+    assert s["max_coupling_mass_error"] < 1e-12

@@ -79,6 +79,9 @@ class GrainOnPlateSection(Section):
     coupling_interval_s: float = param(
         8640.0, doc="phase-field time between two DEM equilibria [s]", gt=0.0
     )
+    stop_strain: float = param(
+        0.2, doc="the run stops when the strain ε = Δy/2R reaches this value", gt=0.0, lt=1.0
+    )
     grain_density_kg_per_m3: float = param(
         2650.0, doc="grain density (DEM inertia) [kg/m³]", gt=0.0
     )

@@ -262,6 +262,12 @@ class GrainOnPlate(Scenario):
                 self.s.coupling_interval_s
             )
 
+    def should_stop(self) -> str | None:
+        strain = self.displacement_m / (2 * self.s.grain_radius_m)
+        if strain >= self.s.stop_strain:
+            return f"strain {strain:.4g} reached grain_on_plate.stop_strain"
+        return None
+
     def mass_sources(self) -> float:
         return self.remap_mass
 
@@ -292,7 +298,20 @@ class GrainOnPlate(Scenario):
         }
 
     def summary(self, series: list[dict[str, float]]) -> dict[str, Any]:
-        from pfdem.analysis.fits import fit_spiers
+        """Final state and the Spiers fits (pfdem.analysis.spiers).
+
+        ``spiers_n`` is the whole-run fit (the paper's); ``spiers_n_<window>`` the fits over
+        ε ≤ 0.05, ε ≤ 0.1 and the last third of the run, each with r and its 95 % interval;
+        ``spiers_offset_n`` the finite-initial-contact law with ε₀ = d₀/2R fixed by the initial
+        indentation d₀ and ``spiers_offset_free_n`` with ε₀ fitted; ``local_n_late`` the median
+        of the local exponent 1/(d ln ε/d ln t) - 1 over the last third.
+        """
+        from pfdem.analysis.spiers import (
+            fit_spiers,
+            fit_spiers_offset,
+            fit_spiers_windows,
+            local_exponents,
+        )
 
         t = np.array([r["time_s"] for r in series])
         eps = np.array([r["strain"] for r in series])
@@ -301,15 +320,50 @@ class GrainOnPlate(Scenario):
             "final_strain": float(eps[-1]),
             "final_solid_activity": series[-1]["solid_activity"],
             "final_contact_width_m": series[-1]["contact_width_m"],
+            "final_overlap_width_m": series[-1]["overlap_width_m"],
             "final_pore_supersaturation": series[-1]["pore_supersaturation"],
+            "initial_pressure_pa": series[0]["pressure_pa"],
+            "initial_overlap_pressure_pa": series[0]["overlap_pressure_pa"],
             "couplings": self.couplings,
             "initial_settlement_m": self.initial_settlement_m,
             "last_dem_status": self.dem_status,
             "k_n_n_per_m3": self.k_n,
+            "max_coupling_mass_error": max(r["coupling_mass_error"] for r in series),
+            "max_stranded_fraction": max(r["stranded_fraction"] for r in series),
         }
-        if keep.sum() >= 4:
-            fit = fit_spiers(t[keep], eps[keep])
-            out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r})
+        if keep.sum() < 5:
+            return out
+        t, eps = t[keep], eps[keep]
+        fit = fit_spiers(t, eps)
+        out.update(
+            {
+                "spiers_n": fit.n,
+                "spiers_k_per_s": fit.k,
+                "spiers_r": fit.r,
+                "spiers_n_ci95": list(fit.ci95["n"]),
+            }
+        )
+        for name, window in fit_spiers_windows(t, eps).items():
+            if window is not None:
+                out[f"spiers_n_{name}"] = window.n
+                out[f"spiers_r_{name}"] = window.r
+                out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
+        depth = penetration_for_overlap(self.s.grain_radius_m, self.s.initial_overlap_fraction)
+        eps0 = depth / (2 * self.s.grain_radius_m)
+        for key, given in (("spiers_offset", eps0), ("spiers_offset_free", None)):
+            try:
+                offset = fit_spiers_offset(t, eps, initial_strain=given)
+            except (RuntimeError, ValueError) as exc:  # no convergence of the 3-parameter fit
+                log.warning("%s fit failed: %s", key, exc)
+                continue
+            out[f"{key}_n"] = offset.n
+            out[f"{key}_r"] = offset.r
+            out[f"{key}_eps0"] = offset.eps0
+            out[f"{key}_n_ci95"] = list(offset.ci95["n"])
+        t_loc, _, n_loc = local_exponents(t, eps)
+        late = (t_loc >= 2.0 / 3.0 * t_loc.max()) & np.isfinite(n_loc)
+        if late.any():
+            out["local_n_late"] = float(np.median(n_loc[late]))
         return out
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
