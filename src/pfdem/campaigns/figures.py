@@ -242,4 +242,14 @@ def draw_campaign_figures(out_dir: str | Path) -> list[Path]:
     theory = fits.get("theory")
     if theory and "alpha" in theory:
         written += draw_theory_figure(theory, quantity, labels, figures / "sim_vs_theory")
+    written += draw_scenario_figures(out_dir)
     return written
+
+
+def draw_scenario_figures(out_dir: Path) -> list[Path]:
+    """The figures a scenario draws from a campaign of its runs (grain on plate: paper §3)."""
+    from pfdem.campaigns.engine import load_records
+    from pfdem.plots.grain_on_plate_campaign import draw_campaign
+
+    _, records = load_records(out_dir)
+    return draw_campaign(out_dir, records)

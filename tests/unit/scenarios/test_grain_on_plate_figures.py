@@ -1,0 +1,43 @@
+"""The five §3 campaign figures from grain-on-plate run folders."""
+
+from __future__ import annotations
+
+import xarray as xr
+
+import pfdem
+from pfdem.plots.grain_on_plate_campaign import draw_campaign, load_cases, snapshot_at_strain
+
+SHORT = [
+    "run.end_time_s=86400",
+    "output.figures=false",
+    "output.vtk=false",
+    "output.progress=false",
+    "output.snapshot_interval_s=21600",
+]
+
+
+def test_campaign_figures_from_two_runs(examples_dir, tmp_path):
+    records = []
+    for k_prec in (0.0025, 0.04):
+        out = tmp_path / f"k{k_prec}"
+        pfdem.run(examples_dir / "grain_on_plate.toml", out, [*SHORT, f"chemistry.k_prec={k_prec}"])
+        records.append({"status": "completed", "run_dir": str(out)})
+    records.append({"status": "failed", "run_dir": None})
+    cases = load_cases(records)
+    assert [c.ratio for c in cases] == [0.5, 8.0]
+    assert cases[0].group == "connected, pore ×100, harmonic"
+    # the snapshot nearest a strain is the one whose interpolated strain is closest
+    final = float(cases[1].series["strain"][-1])
+    chosen = snapshot_at_strain(cases[1], final)
+    with xr.open_dataset(chosen) as ds:
+        assert ds.attrs["time_s"] == 86400.0
+    written = draw_campaign(tmp_path, records)
+    names = sorted(p.name for p in written)
+    assert names == [
+        "gop_activity_vs_strain.png",
+        "gop_exponent_vs_ratio.png",
+        "gop_grain_shapes.png",
+        "gop_pore_concentration.png",
+        "gop_strain_vs_time.png",
+    ]
+    assert all(p.stat().st_size > 10_000 for p in written)
