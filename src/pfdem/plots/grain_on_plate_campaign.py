@@ -53,14 +53,22 @@ def _group_label(section: dict[str, Any]) -> str:
     )
 
 
-def load_cases(records: list[dict[str, Any]]) -> list[CaseRun]:
-    """The completed grain-on-plate cases of campaign records, sorted by group and ratio."""
+def load_cases(records: list[dict[str, Any]], out_dir: Path | None = None) -> list[CaseRun]:
+    """The completed grain-on-plate cases of campaign records, sorted by group and ratio.
+
+    A relative ``run_dir`` is taken from the campaign folder ``out_dir``.
+    """
     cases = []
     for rec in records:
         run_dir = rec.get("run_dir")
         if rec.get("status") != "completed" or not run_dir:
             continue
-        folder = RunFolder(Path(run_dir))
+        path = Path(run_dir)
+        if not path.is_absolute() and out_dir is not None:
+            path = out_dir / path
+        if not (path / "config.toml").is_file():
+            continue
+        folder = RunFolder(path)
         config = tomllib.loads((folder.path / "config.toml").read_text(encoding="utf-8"))
         if config.get("run", {}).get("scenario") != "grain_on_plate":
             continue
@@ -230,7 +238,7 @@ def _time(path: Path) -> float:
 
 def draw_campaign(out_dir: Path, records: list[dict[str, Any]]) -> list[Path]:
     """Draw the five figures into ``out_dir/figures``; nothing when no case is completed."""
-    cases = load_cases(records)
+    cases = load_cases(records, out_dir)
     if not cases:
         return []
     figures = out_dir / "figures"
