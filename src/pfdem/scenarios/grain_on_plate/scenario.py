@@ -8,15 +8,22 @@ exchange a named function of :mod:`pfdem.coupling`:
    law F_n = k_n V with k_n = F / V₀ so the initial overlap is ``initial_overlap_fraction``);
 3. η moved by the DEM displacement (:func:`move_phase_map`, bilinear);
 4. contact zone (η ≥ η_criterion inside the plate), its width along the plate (sub-cell ends),
-   P = F_n / S_c, a_s = exp(P V_m/RT) in the contact, 1 elsewhere;
-5. κ_c map: film value κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that
-   in the pore (η < ½ outside the plate), 0 in the grain and the plate.
+   P = F_n / S_c, a_s = exp(P V_m/RT) in the contact, 1 elsewhere; the width of the DEM overlap
+   polygon and F_n over it are reported beside them (``overlap_width_m``,
+   ``overlap_pressure_pa``) but do not drive a_s: a_s acts on the zone's cells, so P is the
+   force over the zone's surface (docs/grain_on_plate.md);
+5. κ_c map (:mod:`pfdem.coupling.diffusivity_map`, ``diffusivity_map``): film value
+   κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that in the pore; by default
+   ("connected") every interface cell is diffusive, "legacy" cuts off the grain half of the
+   interface and the plate outside the contact, "authors" is the reference code's dilated map;
+   solute left in cells of κ_c = 0 is moved to the nearest diffusive cell (connected, authors).
 
-Between couplings the phase field runs with these maps. The domain is closed; the change of
-∫η made by the interpolation of step 3 is booked as a source in the mass balance. The
-vertical strain is ε = Δy / 2R from the first equilibrium (which only seats the polygon), not
-Δy / 4R as the reference computed it. Time is the elapsed simulated time (the reference summed
-step sizes, 200 × too small).
+Between couplings the phase field runs with these maps. A DEM equilibrium that does not
+converge stops the run (:class:`DEMEquilibriumError`) before anything of it is used. The
+domain is closed; the change of ∫η made by the interpolation of step 3 is booked as a source
+in the mass balance. The vertical strain is ε = Δy / 2R from the first equilibrium (which only
+seats the polygon), not Δy / 4R as the reference computed it. Time is the elapsed simulated
+time (the reference summed step sizes, 200 × too small).
 """
 
 from __future__ import annotations
@@ -37,7 +44,14 @@ from pfdem.coupling.dem_to_pf import (
     contact_zone,
     move_phase_map,
 )
+from pfdem.coupling.diffusivity_map import (
+    DIFFUSIVITY_MAPS,
+    build_diffusivity_map,
+    push_out_stranded,
+    stranded_excess,
+)
 from pfdem.coupling.pf_to_dem import grain_polygon
+from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
@@ -63,6 +77,22 @@ def penetration_for_overlap(radius: float, fraction: float) -> float:
         )
 
     return float(brentq(excess, 0.0, radius))
+
+
+class DEMEquilibriumError(SimulationDivergedError):
+    """The DEM equilibrium of a coupling did not converge; the run stops before it is used."""
+
+    def __init__(self, status: str, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+def overlap_width(polygons: list[NDArray[np.float64]]) -> float:
+    """Extent along the plate (axis 0) of the DEM overlap polygons [their length unit]."""
+    if not polygons:
+        return 0.0
+    x = np.concatenate([p[:, 0] for p in polygons])
+    return float(x.max() - x.min())
 
 
 class GrainOnPlate(Scenario):
@@ -103,6 +133,7 @@ class GrainOnPlate(Scenario):
             c,
             np.zeros(self.grid.shape),
             solid_activity=np.ones(self.grid.shape),
+            face_mean=s.face_mean,
         )
         self.displacement_m = 0.0
         self.initial_settlement_m = 0.0
@@ -111,10 +142,20 @@ class GrainOnPlate(Scenario):
         self.couplings = 0
         self.contact: dict[str, float] = {}
         self.dem_status = ""
+        self.stranded_fraction = 0.0
+        self.coupling_mass_error = 0.0
 
     # -- the coupling loop --------------------------------------------------------------------
-    def dem_equilibrium(self, vertices_m: NDArray[np.float64]) -> tuple[float, float, str]:
-        """Vertical displacement [m] and normal force [N] of the grain at equilibrium."""
+    def dem_equilibrium(self, vertices_m: NDArray[np.float64]) -> tuple[float, float, str, float]:
+        """Vertical displacement [m], normal force [N], status and overlap width [m] at
+        equilibrium.
+
+        Raises
+        ------
+        DEMEquilibriumError
+            when the equilibrium did not converge (nothing of the state has changed yet, so
+            the last checkpoint stays a good one).
+        """
         from pfdem.dem import Body, ContactLaw, DEMSystem, Polygon, plate, relax_to_equilibrium
 
         s, dx = self.s, self.s.cell_size_m
@@ -133,22 +174,24 @@ class GrainOnPlate(Scenario):
             system, s.force_n, monitor_body=1, max_iterations=s.dem_max_iterations
         )
         if result.status.name != "CONVERGED":
-            log.warning(
-                "DEM equilibrium %s after %d iterations: %s",
+            raise DEMEquilibriumError(
                 result.status.name,
-                result.iterations,
-                result.message,
+                f"DEM equilibrium {result.status.name} after {result.iterations} iterations at "
+                f"t = {self.time_s:.6g} s (coupling {self.couplings}): {result.message}; the "
+                f"run stops and keeps its last good checkpoint (raise "
+                f"grain_on_plate.dem_max_iterations and resume)",
             )
         move = system.displacement(1)
-        contacts = system.contacts(with_polygons=False)
+        contacts = system.contacts(with_polygons=True)
         force = float(sum(c.normal_force for c in contacts))
-        return float(move.translation[1]), force, result.status.name
+        width = overlap_width([p for c in contacts for p in c.overlap_polygons])
+        return float(move.translation[1]), force, result.status.name, width
 
     def couple(self) -> None:
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
         vertices = grain_polygon(model.eta[0], s.n_vertices, spacing=dx)
-        dy, force, self.dem_status = self.dem_equilibrium(vertices)
+        dy, force, self.dem_status, dem_width_m = self.dem_equilibrium(vertices)
         before = float(self.grid.integrate(model.eta[0]))
         model.eta[0] = move_phase_map(model.eta[0], (0.0, dy), spacing=dx)
         self.remap_mass += model.params.beta * (before - float(self.grid.integrate(model.eta[0])))
@@ -161,6 +204,9 @@ class GrainOnPlate(Scenario):
         width_m = contact_width_interpolated(model.eta[0], zone, s.contact_criterion, dx)
         chem = self.config.chemistry
         pressure = contact_pressure(force, width_m, s.thickness_m) if width_m > 0 else 0.0
+        dem_pressure = (
+            contact_pressure(force, dem_width_m, s.thickness_m) if dem_width_m > 0 else 0.0
+        )
         a_s = float(
             solid_activity(
                 pressure,
@@ -170,19 +216,44 @@ class GrainOnPlate(Scenario):
             )
         )
         model.set_solid_activity(np.where(zone, a_s, 1.0))
-        pore = (model.eta[0] < 0.5) & ~self.plate_mask
-        diffusivity = np.where(zone, self.film_diffusivity_m2_per_s, 0.0)
-        diffusivity = np.where(
-            pore, s.pore_diffusivity_factor * self.film_diffusivity_m2_per_s, diffusivity
-        )
-        model.set_diffusivity(self.scaling.diffusivity_to_internal(diffusivity))
+        self.update_diffusivity(zone)
         self.contact = {
             "pressure_pa": pressure,
             "solid_activity": a_s,
             "contact_width_m": width_m,
             "normal_force_n": force,
+            "overlap_width_m": dem_width_m,
+            "overlap_pressure_pa": dem_pressure,
         }
         self.couplings += 1
+
+    def update_diffusivity(self, zone: NDArray[np.bool_]) -> None:
+        """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out.
+
+        Records ``stranded_fraction`` (Σ V|c - c_eq| in cells of κ_c = 0 over Σ V|c - c_eq|,
+        before any push-out) and ``coupling_mass_error`` (relative change of ∫(c + βη) made by
+        the map switch and the push-out; zero up to round-off).
+        """
+        s, model = self.s, self.model
+        film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
+        diffusivity = build_diffusivity_map(
+            s.diffusivity_map,
+            model.eta,
+            zone,
+            film,
+            s.pore_diffusivity_factor * film,
+            self.plate_mask,
+            s.contact_criterion,
+        )
+        volumes = self.grid.cell_volumes
+        total = float(np.sum(np.abs(model.c - 1.0) * volumes))
+        stranded = stranded_excess(model.c, diffusivity, volumes)
+        self.stranded_fraction = stranded / total if total > 0 else 0.0
+        before = model.conserved_mass()
+        if DIFFUSIVITY_MAPS[s.diffusivity_map].push_out:
+            model.c = push_out_stranded(model.c, diffusivity, volumes)
+        model.set_diffusivity(diffusivity)
+        self.coupling_mass_error = abs(model.conserved_mass() - before) / abs(before)
 
     def before_step(self, dt: float) -> None:
         if self.model.time >= self.next_coupling * (1 - 1e-12):
@@ -190,6 +261,12 @@ class GrainOnPlate(Scenario):
             self.next_coupling = self.model.time + self.scaling.time_to_internal(
                 self.s.coupling_interval_s
             )
+
+    def should_stop(self) -> str | None:
+        strain = self.displacement_m / (2 * self.s.grain_radius_m)
+        if strain >= self.s.stop_strain:
+            return f"strain {strain:.4g} reached grain_on_plate.stop_strain"
+        return None
 
     def mass_sources(self) -> float:
         return self.remap_mass
@@ -212,12 +289,29 @@ class GrainOnPlate(Scenario):
             "solid_activity": self.contact["solid_activity"],
             "contact_width_m": self.contact["contact_width_m"],
             "normal_force_n": self.contact["normal_force_n"],
+            "overlap_width_m": self.contact["overlap_width_m"],
+            "overlap_pressure_pa": self.contact["overlap_pressure_pa"],
             "pore_supersaturation": self.pore_supersaturation(),
             "grain_area_m2": area,
+            "stranded_fraction": self.stranded_fraction,
+            "coupling_mass_error": self.coupling_mass_error,
         }
 
     def summary(self, series: list[dict[str, float]]) -> dict[str, Any]:
-        from pfdem.analysis.fits import fit_spiers
+        """Final state and the Spiers fits (pfdem.analysis.spiers).
+
+        ``spiers_n`` is the whole-run fit (the paper's); ``spiers_n_<window>`` the fits over
+        ε ≤ 0.05, ε ≤ 0.1 and the last third of the run, each with r and its 95 % interval;
+        ``spiers_offset_n`` the finite-initial-contact law with ε₀ = d₀/2R fixed by the initial
+        indentation d₀ and ``spiers_offset_free_n`` with ε₀ fitted; ``local_n_late`` the median
+        of the local exponent 1/(d ln ε/d ln t) - 1 over the last third.
+        """
+        from pfdem.analysis.spiers import (
+            fit_spiers,
+            fit_spiers_offset,
+            fit_spiers_windows,
+            local_exponents,
+        )
 
         t = np.array([r["time_s"] for r in series])
         eps = np.array([r["strain"] for r in series])
@@ -226,15 +320,50 @@ class GrainOnPlate(Scenario):
             "final_strain": float(eps[-1]),
             "final_solid_activity": series[-1]["solid_activity"],
             "final_contact_width_m": series[-1]["contact_width_m"],
+            "final_overlap_width_m": series[-1]["overlap_width_m"],
             "final_pore_supersaturation": series[-1]["pore_supersaturation"],
+            "initial_pressure_pa": series[0]["pressure_pa"],
+            "initial_overlap_pressure_pa": series[0]["overlap_pressure_pa"],
             "couplings": self.couplings,
             "initial_settlement_m": self.initial_settlement_m,
             "last_dem_status": self.dem_status,
             "k_n_n_per_m3": self.k_n,
+            "max_coupling_mass_error": max(r["coupling_mass_error"] for r in series),
+            "max_stranded_fraction": max(r["stranded_fraction"] for r in series),
         }
-        if keep.sum() >= 4:
-            fit = fit_spiers(t[keep], eps[keep])
-            out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r})
+        if keep.sum() < 5:
+            return out
+        t, eps = t[keep], eps[keep]
+        fit = fit_spiers(t, eps)
+        out.update(
+            {
+                "spiers_n": fit.n,
+                "spiers_k_per_s": fit.k,
+                "spiers_r": fit.r,
+                "spiers_n_ci95": list(fit.ci95["n"]),
+            }
+        )
+        for name, window in fit_spiers_windows(t, eps).items():
+            if window is not None:
+                out[f"spiers_n_{name}"] = window.n
+                out[f"spiers_r_{name}"] = window.r
+                out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
+        depth = penetration_for_overlap(self.s.grain_radius_m, self.s.initial_overlap_fraction)
+        eps0 = depth / (2 * self.s.grain_radius_m)
+        for key, given in (("spiers_offset", eps0), ("spiers_offset_free", None)):
+            try:
+                offset = fit_spiers_offset(t, eps, initial_strain=given)
+            except (RuntimeError, ValueError) as exc:  # no convergence of the 3-parameter fit
+                log.warning("%s fit failed: %s", key, exc)
+                continue
+            out[f"{key}_n"] = offset.n
+            out[f"{key}_r"] = offset.r
+            out[f"{key}_eps0"] = offset.eps0
+            out[f"{key}_n_ci95"] = list(offset.ci95["n"])
+        t_loc, _, n_loc = local_exponents(t, eps)
+        late = (t_loc >= 2.0 / 3.0 * t_loc.max()) & np.isfinite(n_loc)
+        if late.any():
+            out["local_n_late"] = float(np.median(n_loc[late]))
         return out
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
@@ -253,6 +382,8 @@ class GrainOnPlate(Scenario):
         "remap_mass",
         "next_coupling",
         "couplings",
+        "stranded_fraction",
+        "coupling_mass_error",
     )
 
     def state_dict(self) -> dict[str, Any]:
