@@ -128,14 +128,18 @@ def test_first_coupling_maps(examples_dir):
     scenario.couple()
     assert scenario.dem_status == "CONVERGED"
     assert scenario.model.eta.shape[0] == 8  # order parameters, whatever the grain count
-    a_s, kappa = scenario.model.solid_activity, scenario.model.diffusivity
+    a_s = scenario.model.solid_activity
+    kappa = scenario.scaling.diffusivity_to_si(scenario.model.diffusivity)
+    film = scenario.film_diffusivity_m2_per_s
     stressed = a_s > 1.0
     assert stressed.any()
-    bulk = (scenario.model.eta.sum(axis=0) >= 0.9) & ~stressed
-    assert np.all(kappa[bulk] == 0.0)
-    interface = (scenario.model.eta.sum(axis=0) > 0.1) & (scenario.model.eta.sum(axis=0) < 0.9)
+    assert np.allclose(kappa[stressed], film)  # a_s > 1 only in the films
+    phi = np.clip(scenario.model.eta.sum(axis=0), 0.0, 1.0)
     walls = np.logical_or.reduce(list(scenario.masks.values()))
-    assert np.all(kappa[interface & ~walls] > 0.0)  # every interface cell exchanges solute
+    bulk = (phi >= 0.9) & ~stressed & ~walls
+    assert np.all(kappa[bulk] <= 0.04 * film * (1 + 1e-12))  # graded film · [2(1 - φ)]²
+    interface = (phi > 1e-6) & (phi < 1.0 - 1e-6) & ~walls
+    assert np.all(kappa[interface] > 0.0)  # every interface cell exchanges solute
     c = scenario.contact
     assert c["n_grain_contacts"] >= scenario.n_grains - 1
     assert c["mean_pressure_pa"] > 0.5 * scenario.s.stress_pa

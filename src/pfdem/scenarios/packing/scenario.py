@@ -11,9 +11,9 @@ plate to a box of grains (docs/packing.md):
 4. per contact pair, the zone (grain–grain: both η ≥ η_criterion; grain–wall: η ≥ η_criterion
    inside the wall), its width S_c/t across the DEM normal, P = F_n/S_c, a_s = exp(P V_m/RT)
    in the zone, 1 elsewhere;
-5. κ_c map: the film value κ_c·w/film_width in the zones, ``pore_diffusivity_factor`` × that
-   in the pore including the interface band (Σ η < 0.9 outside the walls, so every interface
-   cell exchanges solute), 0 in the grains' bulk and the walls.
+5. κ_c map: :func:`~pfdem.coupling.diffusivity_map.connected_map` with the film value
+   κ_c·w/film_width in the zones (their union), ``pore_diffusivity_factor`` × that in the pore
+   and the walls as solids: every interface cell exchanges solute with the pore and the film.
 
 The grains share ``order_parameters`` phase fields (:mod:`.phase_maps`); c is on the whole
 domain, which is closed. The change of ∫Σ η made by the interpolation of step 3 is booked as a
@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from pfdem.config import Config, ConfigError
 from pfdem.coupling.dem_to_pf import contact_pressure, contact_width
+from pfdem.coupling.diffusivity_map import connected_map
 from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.dem import Polygon
 from pfdem.grid import Grid
@@ -258,9 +259,9 @@ class Packing(Scenario):
         model.set_solid_activity(a_s)
         walls = np.logical_or.reduce([self.masks[k] for k in WALLS])
         film = self.film_diffusivity_m2_per_s
-        kappa = np.where((model.eta.sum(axis=0) < 0.9) & ~walls, s.pore_diffusivity_factor * film,
-                         0.0)  # fmt: skip
-        kappa[zones] = film
+        kappa = connected_map(
+            model.eta, zones, film, s.pore_diffusivity_factor * film, walls, s.contact_criterion
+        )
         model.set_diffusivity(self.scaling.diffusivity_to_internal(kappa))
         p = np.array(pressures) if pressures else np.full(1, np.nan)
         wd = np.array(widths) if widths else np.full(1, np.nan)
