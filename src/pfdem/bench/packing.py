@@ -3,11 +3,12 @@
 Packings of 10, 50 and 200 generated grains of the same size (``examples/packing.toml``: R̄ =
 50 µm, Δx = R̄/16), the domain growing with the count. One coupling iteration is one PF-DEM
 exchange (polygons, DEM equilibrium, remap, zones and maps: timed on the second coupling,
-the first only seats the grains) plus the phase-field steps of one coupling interval (the
-mean of timed steps × the number of steps the interval takes at that step size). Reported: the
-two parts, their sum, the fitted growth exponent of the sum vs the grain count (target
-<= 1.2, issue 9), the bytes of the phase fields and the process's peak resident memory at the
-largest count (target: fits in 4 GiB).
+the first only seats the grains), the first phase-field step after it (which refactorises the
+implicit solute matrix for the new κ_c map: scipy's SuperLU with the default ``lu`` solver),
+and the other phase-field steps of one coupling interval (the mean of timed steps × their
+number at that step size). Reported: the three parts, their sum, the fitted growth exponent
+of the sum vs the grain count (target <= 1.2, issue 9), the bytes of the phase fields and the
+process's peak resident memory at the largest count (target: fits in 4 GiB).
 
 Run: ``pfdem bench --only packing_iteration`` (a few minutes), or ``quick=True``
 (10, 20, 40 grains).
@@ -45,7 +46,9 @@ def _iteration(n_grains: int, n_steps: int) -> dict[str, float]:
     couple_s = time.perf_counter() - t0
     model = scenario.model
     dt = model.suggest_dt()
-    model.step(dt)  # compile / warm caches
+    t0 = time.perf_counter()
+    model.step(dt)  # refactorises the solute matrix for the new κ_c map
+    first_step_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     for _ in range(n_steps):
         model.step(dt)
@@ -55,9 +58,10 @@ def _iteration(n_grains: int, n_steps: int) -> dict[str, float]:
     return {
         "cells": float(np.prod(scenario.grid.shape)),
         "coupling_s": couple_s,
+        "first_step_s": first_step_s,
         "step_s": step_s,
         "steps_per_interval": float(steps_per_interval),
-        "iteration_s": couple_s + steps_per_interval * step_s,
+        "iteration_s": couple_s + first_step_s + (steps_per_interval - 1) * step_s,
         "phase_field_bytes": float(model.eta.nbytes + model.c.nbytes),
         "dem_iterations": float(scenario.dem_iterations),
     }
@@ -76,6 +80,7 @@ def packing_benchmark(quick: bool = False) -> dict[str, Any]:
         "cells": [int(r["cells"]) for r in rows],
         "coupling_s": [round(r["coupling_s"], 4) for r in rows],
         "dem_iterations": [int(r["dem_iterations"]) for r in rows],
+        "first_step_s": [round(r["first_step_s"], 4) for r in rows],
         "step_ms": [round(1e3 * r["step_s"], 3) for r in rows],
         "steps_per_interval": [int(r["steps_per_interval"]) for r in rows],
         "iteration_s": [round(c, 4) for c in cost],
