@@ -165,3 +165,34 @@ def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monk
         crash_step=20,
     )
     assert resumed.summary["final_axial_strain"] == reference.summary["final_axial_strain"]
+
+
+def test_dem_that_does_not_converge_stops_the_run_with_its_checkpoint(
+    examples_dir, tmp_path, monkeypatch
+):
+    from pfdem.driver.simulation import SimulationDivergedError
+    from pfdem.scenarios.packing import scenario as module
+
+    with pytest.raises(module.PackingDEMError) as info:  # the first equilibrium needs ~300
+        Packing(load_config(examples_dir / "packing.toml",
+                            [*QUIET, "packing.dem_max_iterations=100"])).couple()  # fmt: skip
+    assert info.value.status == "NOT_CONVERGED"
+    calls = {"n": 0}
+    original = module.Packing.dem_equilibrium
+
+    def failing_later(self, polygons):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise module.PackingDEMError("NOT_CONVERGED", "DEM equilibrium NOT_CONVERGED")
+        return original(self, polygons)
+
+    monkeypatch.setattr(module.Packing, "dem_equilibrium", failing_later)
+    out = tmp_path / "dem"
+    with pytest.raises(SimulationDivergedError, match="NOT_CONVERGED"):
+        overrides = [*SHORT, "run.end_time_s=30000", "output.checkpoint_interval_s=10000"]
+        pfdem.run(examples_dir / "packing.toml", out, overrides)
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "failed" and "NOT_CONVERGED" in meta["error"]
+    monkeypatch.setattr(module.Packing, "dem_equilibrium", original)
+    resumed = pfdem.api.resume(out, progress=False)
+    assert resumed.summary["status"] == "completed"

@@ -23,7 +23,6 @@ strain is the piston's travel over the sample height at the first equilibrium.
 
 from __future__ import annotations
 
-import logging
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -36,6 +35,7 @@ from pfdem.coupling.dem_to_pf import contact_pressure, contact_width
 from pfdem.coupling.diffusivity_map import connected_map
 from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.dem import Polygon
+from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
@@ -50,12 +50,18 @@ from pfdem.scenarios.packing.phase_maps import (
     raster_grain,
 )
 
-log = logging.getLogger(__name__)
-
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
 #: gap (cells) kept between the boxes of two grains of one order parameter
 COLOUR_GAP_CELLS = 2
+
+
+class PackingDEMError(SimulationDivergedError):
+    """A coupling's DEM equilibrium did not converge; the run stops before it is used."""
+
+    def __init__(self, status: str, message: str) -> None:
+        super().__init__(message)
+        self.status = status
 
 
 class Packing(Scenario):
@@ -181,10 +187,16 @@ class Packing(Scenario):
             system, force, monitor_body=self.n_grains + 3,
             max_iterations=s.dem_max_iterations,
         )  # fmt: skip
+        if not result.converged:
+            raise PackingDEMError(
+                result.status.name,
+                f"DEM equilibrium {result.status.name} after {result.iterations} iterations at "
+                f"t = {self.time_s:.6g} s (coupling {self.couplings}): {result.message}; the run "
+                "stops and keeps its last good checkpoint (raise packing.dem_max_iterations "
+                "and resume)",
+            )
         self.dem_status = result.status.name
         self.dem_iterations = result.iterations
-        if not result.converged:
-            log.warning("DEM equilibrium %s: %s", result.status.name, result.message)
         return system
 
     def _zone(self, a: int, b: int) -> tuple[BoolArray, tuple[slice, slice]]:
@@ -286,11 +298,6 @@ class Packing(Scenario):
             self.next_coupling = self.model.time + self.scaling.time_to_internal(
                 self.s.coupling_interval_s
             )
-
-    def should_stop(self) -> str | None:
-        if self.dem_status not in ("", "CONVERGED"):
-            return f"DEM equilibrium {self.dem_status.lower()}"
-        return None
 
     def mass_sources(self) -> float:
         return self.remap_mass
