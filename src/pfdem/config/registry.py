@@ -15,6 +15,7 @@ from pfdem.config.fields import Section
 SCENARIO_MODULES: dict[str, str] = {
     "grain_on_plate": "pfdem.scenarios.grain_on_plate",
     "indentation": "pfdem.scenarios.indentation",
+    "packing": "pfdem.scenarios.packing",
     "planar_front": "pfdem.scenarios.planar_front",
 }
 """Scenario name → module defining ``SCENARIO`` (its Scenario subclass)."""

@@ -1,6 +1,6 @@
 """Discrete elements: rigid polygonal grains with a volume-based contact law (docs/dem.md).
 
-Pipeline of a step: :func:`candidate_pairs` → :func:`pair_overlaps` (overlap geometry) →
+Pipeline of a step: :func:`candidate_pairs` → :func:`pair_overlaps` (overlap regions) →
 :func:`contact_forces` (normal and tangential laws) → :func:`kick_drift` / :func:`kick`
 (integration); :func:`relax_to_equilibrium` adds the stop criteria.
 """
@@ -17,6 +17,8 @@ from pfdem.dem.equilibrium import (
     relax_to_equilibrium,
 )
 from pfdem.dem.errors import DEMInputError
+from pfdem.dem.fabric import PackingFabric, packing_fabric
+from pfdem.dem.generator import GeneratedPacking, PackingSpec, generate_packing
 from pfdem.dem.integrator import critical_time_step, kick, kick_drift
 from pfdem.dem.laws import (
     ContactLaw,
@@ -26,9 +28,17 @@ from pfdem.dem.laws import (
     potential_normal_force,
     volumetric_normal_force,
 )
-from pfdem.dem.overlap import OverlapGeometry, overlap_geometry, overlap_polygons, pair_overlaps
+from pfdem.dem.overlap_stage import pair_overlaps
+from pfdem.dem.pair_geometry import (
+    OverlapGeometry,
+    overlap_geometry,
+    overlap_polygons,
+    overlap_regions,
+    region_polygons,
+)
 from pfdem.dem.polygon import MassProperties, Polygon, convex_decomposition, regular_polygon
 from pfdem.dem.system import Contact, DEMSystem, EnergyBudget, RigidDisplacement, Stages
+from pfdem.dem.vtk_output import write_dem_vtk, write_pvd
 
 __all__ = [
     "DOF_NAMES",
@@ -41,8 +51,11 @@ __all__ = [
     "EquilibriumError",
     "EquilibriumResult",
     "EquilibriumStatus",
+    "GeneratedPacking",
     "MassProperties",
     "OverlapGeometry",
+    "PackingFabric",
+    "PackingSpec",
     "Polygon",
     "RigidDisplacement",
     "Stages",
@@ -52,15 +65,21 @@ __all__ = [
     "coulomb_friction",
     "critical_time_step",
     "force_window_satisfied",
+    "generate_packing",
     "kick",
     "kick_drift",
     "normal_damping_force",
     "overlap_geometry",
     "overlap_polygons",
+    "overlap_regions",
+    "packing_fabric",
     "pair_overlaps",
     "plate",
     "potential_normal_force",
+    "region_polygons",
     "regular_polygon",
     "relax_to_equilibrium",
     "volumetric_normal_force",
+    "write_dem_vtk",
+    "write_pvd",
 ]

@@ -20,6 +20,7 @@ log = logging.getLogger(__name__)
 _FIGURE_MODULES = {
     "grain_on_plate": "pfdem.plots.grain_on_plate",
     "indentation": "pfdem.plots.indentation",
+    "packing": "pfdem.plots.packing",
     "planar_front": "pfdem.plots.planar_front",
 }
 
