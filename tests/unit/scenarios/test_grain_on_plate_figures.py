@@ -41,3 +41,21 @@ def test_campaign_figures_from_two_runs(examples_dir, tmp_path):
         "gop_strain_vs_time.png",
     ]
     assert all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_grain_on_plate_campaigns_plan_valid_cases():
+    from pathlib import Path
+
+    from pfdem.campaigns.spec import build_cases, load_campaign
+
+    root = Path(__file__).resolve().parents[3] / "campaigns"
+    expected = {
+        "grain_on_plate_precipitation.toml": 8,
+        "grain_on_plate_regimes.toml": 48,
+        "grain_on_plate_convergence_r40.toml": 3,
+        "grain_on_plate_convergence_r80.toml": 2,
+        "grain_on_plate_convergence_coupling.toml": 3,
+    }
+    for name, count in expected.items():
+        cases = build_cases(load_campaign(root / name))  # validates every case's config
+        assert len(cases) == count, name
