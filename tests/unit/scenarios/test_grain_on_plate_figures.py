@@ -55,6 +55,7 @@ def test_grain_on_plate_campaigns_plan_valid_cases():
         "grain_on_plate_convergence_r40.toml": 3,
         "grain_on_plate_convergence_r80.toml": 2,
         "grain_on_plate_convergence_coupling.toml": 3,
+        "grain_on_plate_discretisation.toml": 16,
     }
     for name, count in expected.items():
         cases = build_cases(load_campaign(root / name))  # validates every case's config
