@@ -154,7 +154,10 @@ def draw_axis_figure(
                 )
         ax.set_xlabel(label_for(key, labels))
         ax.set_ylabel(label_for(quantity, labels))
-        ax.ticklabel_format(axis="both", style="sci", scilimits=(-3, 4), useMathText=True)
+        numeric = all(series["numeric"] for series in series_list if series["x"])
+        ax.ticklabel_format(  # a categorical x axis (e.g. a κ_c map name) has no sci format
+            axis="both" if numeric else "y", style="sci", scilimits=(-3, 4), useMathText=True
+        )
         fig.legend(
             loc="outside lower center",
             frameon=False,

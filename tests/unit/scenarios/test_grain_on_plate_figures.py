@@ -60,3 +60,31 @@ def test_grain_on_plate_campaigns_plan_valid_cases():
     for name, count in expected.items():
         cases = build_cases(load_campaign(root / name))  # validates every case's config
         assert len(cases) == count, name
+
+
+def test_campaign_figures_draw_a_categorical_axis(tmp_path):
+    import json
+
+    from pfdem.campaigns.figures import draw_campaign_figures
+
+    (tmp_path / "campaign.json").write_text(json.dumps({"cases": [], "labels": {}}))
+    series = {"label": "", "fixed": {}, "cases": ["a", "b"], "fits": {}}
+    fits = {
+        "quantity": "spiers_n",
+        "axes": {
+            "grain_on_plate.diffusivity_map": {
+                "series": [
+                    {**series, "x": ["connected", "authors"], "y": [0.3, 0.5], "numeric": False}
+                ]
+            },
+            "chemistry.k_prec": {
+                "series": [{**series, "x": [0.0025, 0.08], "y": [0.3, 0.7], "numeric": True}]
+            },
+        },
+    }
+    (tmp_path / "fits.json").write_text(json.dumps(fits))
+    written = draw_campaign_figures(tmp_path)
+    assert sorted(p.name for p in written if p.suffix == ".png") == [
+        "spiers_n_vs_diffusivity_map.png",
+        "spiers_n_vs_k_prec.png",
+    ]
