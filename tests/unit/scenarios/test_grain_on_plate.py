@@ -12,6 +12,7 @@ import pytest
 import pfdem
 from conftest import crash_and_resume
 from pfdem.config import ConfigError, load_config
+from pfdem.driver.preflight import check_config
 from pfdem.scenarios.grain_on_plate.scenario import GrainOnPlate, penetration_for_overlap
 
 SHORT = [
@@ -138,14 +139,17 @@ def test_contact_width_from_zone_and_from_dem_overlap(examples_dir):
         ("grain_on_plate.contact_criterion=1.0", r"contact_criterion = 1.0 .*< 1"),
         ("grain_on_plate.contact_criterion=0", r"contact_criterion = 0.* > 0"),
         ("grain_on_plate.initial_overlap_fraction=0", r"initial_overlap_fraction = 0.* > 0"),
-        ("grain_on_plate.coupling_interval_s=1e7", r"coupling_interval_s = 1e\+07 s is longer"),
+        (
+            "grain_on_plate.coupling_interval_s=1e7",
+            r"coupling_interval_s = 10000000.0 s is longer than the run",
+        ),
         ("grain_on_plate.coupling_interval_s=1", r"coupling_interval_s = 1 s is shorter"),
         ("grain_on_plate.diffusivity_map='other'", r"diffusivity_map = 'other'.*connected"),
     ],
 )
 def test_bad_scenario_input_is_refused_before_compute(examples_dir, override, message):
     with pytest.raises(ConfigError, match=message):
-        load_config(examples_dir / "grain_on_plate.toml", [*SHORT, override])
+        check_config(load_config(examples_dir / "grain_on_plate.toml", [*SHORT, override]))
 
 
 def test_dem_that_does_not_converge_stops_the_run_with_its_checkpoint(

@@ -100,13 +100,9 @@ class GrainOnPlateSection(Section):
             f"grain_on_plate.margin_m = {self.margin_m:g} m must hold 2 interface widths "
             f"({2 * w * self.cell_size_m:g} m)",
         )
+        # a coupling interval longer than the run is refused by pfdem.driver.preflight (for
+        # every coupled scenario); the lower bound depends on this scenario's step
         end = config.run.end_time_s
-        require(
-            self.coupling_interval_s <= end,
-            f"grain_on_plate.coupling_interval_s = {self.coupling_interval_s:g} s is longer "
-            f"than the run (run.end_time_s = {end:g} s): allowed one model step "
-            f"({largest_step_s(config):.4g} s) to {end:g} s",
-        )
         step = largest_step_s(config)
         require(
             self.coupling_interval_s >= step,
