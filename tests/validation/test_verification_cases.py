@@ -80,12 +80,24 @@ def test_front_velocity(quick_results: dict[str, Any]) -> None:
     assert record["resolutions"][:3] == [6.0, 12.0, 24.0]
     assert abs(record["relative_errors"][0]) < ISSUE_FRONT_SPEED_ERROR
     assert record["error"] == abs(record["relative_errors"][0])
+    assert set(record["schemes"]) == {"explicit", "imex_rk2"}
+    for scheme, run in record["schemes"].items():
+        _assert_converges(run)
+        assert abs(run["relative_errors"][0]) < ISSUE_FRONT_SPEED_ERROR, scheme
+    assert record["schemes"]["explicit"]["errors"] == record["errors"]
 
 
 def test_pfhub_bm7(quick_results: dict[str, Any]) -> None:
     record = quick_results["pfhub_bm7"]
     _assert_converges(record)
     assert record["end_time"] == 8.0
+    assert set(record["schemes"]) == {"explicit", "imex_rk2"}
+    for run in record["schemes"].values():
+        _assert_converges(run)
+    imex = record["schemes"]["imex_rk2"]
+    # accuracy-driven step: an order of magnitude fewer steps, and the same error within 5 %
+    assert imex["steps"][-1] < 0.1 * 8.0 / (0.2 * (1.0 / 384) ** 2 / KAPPA)
+    np.testing.assert_allclose(imex["errors"], record["errors"], rtol=0.05)
 
 
 @pytest.mark.parametrize("name", ["diffusion_cartesian", "diffusion_axisymmetric"])

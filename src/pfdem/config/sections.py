@@ -83,17 +83,25 @@ class NumericsSection(Section):
     allen_cahn_scheme: str = param(
         "explicit",
         doc=(
-            "Allen-Cahn time scheme: explicit (forward Euler) or semi_implicit (local eta-c "
-            "exchange at the end of the step, drops its term from the stability limit)"
+            "Allen-Cahn time scheme: explicit (forward Euler), semi_implicit (local eta-c "
+            "exchange at the end of the step, drops its term from the stability limit) or "
+            "imex_rk2 (second-order IMEX Runge-Kutta, Laplacian and exchange implicit: no "
+            "stability limit, step from max_eta_change and dt_max_s only)"
         ),
-        choices=("explicit", "semi_implicit"),
+        choices=("explicit", "semi_implicit", "imex_rk2"),
     )
     stability_safety: float = param(
         0.8, doc="fraction of the explicit Allen-Cahn stability limit used as step", gt=0.0, le=1.0
     )
     dt_max_s: float | None = param(None, doc="user cap on the time step [s]", gt=0.0)
     max_eta_change: float = param(
-        0.05, doc="accuracy limit: largest change of any eta in one step", gt=0.0, le=0.5
+        0.05,
+        doc=(
+            "accuracy limit: largest change of any eta in one step (the only step rule of "
+            "allen_cahn_scheme = imex_rk2 besides dt_max_s)"
+        ),
+        gt=0.0,
+        le=0.5,
     )
     amg_tolerance: float = param(
         1e-8,

@@ -32,6 +32,11 @@ exactly, so ``∫(c + β Σ_j η_j)`` is conserved as in the explicit scheme. La
 well stay explicit; the 1.5βk term leaves the stability limit, so the step is set by
 ``max Δη`` (the accuracy target) and the explicit diffusion limit. First order in time, like
 forward Euler. With a prescribed tilt there is no exchange and both schemes are the same step.
+
+IMEX scheme (``allen_cahn_scheme = "imex_rk2"``): second-order IMEX Runge-Kutta with the
+Laplacian implicit (two DCT solves per phase, or a cached sparse LU on axisymmetric grids),
+the exchange as in "semi_implicit"; no stability limit, the step is set by the accuracy
+target ``max_eta_change`` alone. See :mod:`pfdem.phasefield.implicit_allen_cahn`.
 """
 
 from __future__ import annotations
@@ -47,9 +52,10 @@ from numpy.typing import NDArray
 from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
 from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads, laplacian_at_2d
+from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_increment
 from pfdem.phasefield.tilt import coupled_tilt
 
-ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit")
+ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit", "imex_rk2")
 """Time schemes of the Allen-Cahn step (see the module docstring)."""
 
 LADDER_RATIO = math.sqrt(2.0)
@@ -264,8 +270,10 @@ class PhaseFieldModel:
     solid_activity : a_s map (1 outside contacts)
     prescribed_tilt : if given, e_d is this map and does not depend on c
     stability_safety, max_eta_change, dt_max : step controls (internal time)
-    allen_cahn_scheme : ``"explicit"`` (forward Euler) or ``"semi_implicit"`` (the local η-c
-        exchange taken at the end of the step, see :func:`_fused_step_2d_py`)
+    allen_cahn_scheme : ``"explicit"`` (forward Euler), ``"semi_implicit"`` (the local η-c
+        exchange taken at the end of the step, see :func:`_fused_step_2d_py`) or
+        ``"imex_rk2"`` (second-order IMEX, Laplacian and exchange implicit, step from
+        ``max_eta_change`` only, see :mod:`pfdem.phasefield.implicit_allen_cahn`)
     """
 
     def __init__(
@@ -332,6 +340,8 @@ class PhaseFieldModel:
         self._rho = rho
         dt_ref = stability_safety * 2.0 / (rho * params.kappa + 2.0 * params.barrier_height)
         self.dt_ref = dt_ref if dt_max is None else min(dt_ref, dt_max)
+        self.dt_max = dt_max
+        self._helmholtz = HelmholtzSolver(grid) if allen_cahn_scheme == "imex_rk2" else None
         self.set_diffusivity(diffusivity)
 
     # -- maps -------------------------------------------------------------------------------
@@ -393,12 +403,19 @@ class PhaseFieldModel:
         Zero when the tilt is prescribed (no feedback of c on η) or the exchange is implicit
         (``allen_cahn_scheme = "semi_implicit"``).
         """
-        if self.prescribed_tilt is not None or self.allen_cahn_scheme == "semi_implicit":
+        if self.prescribed_tilt is not None or self.allen_cahn_scheme != "explicit":
             return 0.0
         return 1.5 * self.params.beta * max(self.params.k_diss, self.params.k_prec)
 
     def suggest_dt(self) -> float:
-        """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits."""
+        """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits.
+
+        ``"imex_rk2"``: no stability limit; the largest ladder step ``dt_ref 2^(k/2)``
+        (k of either sign, at most ``dt_max``) with ``Δt max|∂η/∂t| ≤ max_eta_change``, the
+        rate being that of the last step (before the first, the explicit rate of the state).
+        """
+        if self._helmholtz is not None:
+            return self._accuracy_dt()
         tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
         limit = (
             self.stability_safety
@@ -416,6 +433,16 @@ class PhaseFieldModel:
             return self.dt_ref
         rungs = math.ceil(math.log(self.dt_ref / limit, LADDER_RATIO) - 1e-12)
         return self.dt_ref * LADDER_RATIO**-rungs
+
+    def _accuracy_dt(self) -> float:
+        rate = self.last_max_rate
+        if rate <= 0.0 and self.eta.size:
+            rate = float(np.max(np.abs(self.allen_cahn_rate(self.tilt()))))
+        if rate <= 0.0:
+            return self.dt_ref if self.dt_max is None else self.dt_max
+        rungs = math.floor(math.log(self.max_eta_change / rate / self.dt_ref, LADDER_RATIO))
+        dt = self.dt_ref * LADDER_RATIO**rungs
+        return dt if self.dt_max is None else min(dt, self.dt_max)
 
     def _max_abs_tilt(self) -> float:
         if self.prescribed_tilt is not None:
@@ -444,6 +471,8 @@ class PhaseFieldModel:
         """
         if self.eta.shape[0] == 0:
             self.c = self.diffusion.step(self.c, dt)
+        elif self._helmholtz is not None:
+            self._imex_step(dt)
         elif self.grid.ndim == 2:
             self._fused_step(dt)
         else:
@@ -470,6 +499,28 @@ class PhaseFieldModel:
         increment = base - dt * k * (self.solid_activity - self.c) * weight
         self.last_max_rate = float(np.max(np.abs(increment))) / dt
         self.eta += increment
+
+    def _imex_step(self, dt: float) -> None:
+        """The ``"imex_rk2"`` scheme (:mod:`pfdem.phasefield.implicit_allen_cahn`)."""
+        assert self._helmholtz is not None
+        p = self.params
+        coupled = self.prescribed_tilt is None
+        tilt = np.zeros(self.grid.shape) if coupled else self.tilt()
+        increment = imex_rk2_increment(
+            self._helmholtz, self.eta, tilt, p.barrier_height, p.kappa, dt
+        )
+        if coupled:
+            drive = self.solid_activity - self.c
+            k = np.where(drive > 0.0, p.k_diss, p.k_prec)
+            weight = 6.0 * self.eta * (1.0 - self.eta)
+            reaction = p.beta * dt * k * weight.sum(axis=0)
+            source = -p.beta * increment.sum(axis=0) + reaction * self.solid_activity
+            self.c = self.diffusion.step(self.c, dt, source, reaction=reaction)
+            increment -= dt * k * (self.solid_activity - self.c) * weight
+        else:
+            self.c = self.diffusion.step(self.c, dt, -p.beta * increment.sum(axis=0))
+        self.last_max_rate = float(np.max(np.abs(increment))) / dt
+        self.eta = self.eta + increment
 
     def _fused_step(self, dt: float) -> None:
         coupled = self.prescribed_tilt is None

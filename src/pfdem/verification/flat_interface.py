@@ -66,6 +66,8 @@ def make_model(
     k_prec: float = 0.0,
     beta: float = 1.0,
     solute_diffusivity: float = 1.0,
+    allen_cahn_scheme: str = "explicit",
+    max_eta_change: float = 0.05,
 ) -> PhaseFieldModel:
     """A one-phase :class:`PhaseFieldModel` on the strip (direct-LU solute solver).
 
@@ -77,6 +79,7 @@ def make_model(
         to c through e_d = k (a_s - c/c_eq)
     solid_activity : uniform a_s
     k_diss, k_prec, beta, solute_diffusivity : model constants (internal units)
+    allen_cahn_scheme, max_eta_change : the model's time scheme and accuracy target
     """
     grid = strip.grid
     params = PhaseFieldParameters(
@@ -92,6 +95,8 @@ def make_model(
         np.full(grid.shape, float(solute_diffusivity)),
         solid_activity=np.full(grid.shape, float(solid_activity)),
         prescribed_tilt=tilt,
+        max_eta_change=max_eta_change,
+        allen_cahn_scheme=allen_cahn_scheme,
     )
 
 

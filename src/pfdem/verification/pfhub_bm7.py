@@ -32,8 +32,12 @@ Error: ``L2 = (Σ (η_h - η)² Δx Δy)^½`` at t = 8 on the cell centres, for 
 (full: 128, 256, 512), ny = nx/2; coarser grids (√(2κ) = 1.8 Δx at nx = 64) are
 pre-asymptotic.
 
-Thresholds: observed order ≥ 1.8 (issue 2); and, as a sanity bound fixed a priori (not from
-the issue), L2 ≤ 1e-2 on the finest grid (3 % of ‖η‖₂ ≈ 0.35).
+Schemes: the case runs forward Euler (above) and the second-order IMEX scheme "imex_rk2"
+(:mod:`pfdem.verification.pfhub_bm7_imex`, Laplacian implicit, step from the accuracy target
+of half a cell of interface advance per step, Δt ∝ Δx).
+
+Thresholds: observed order ≥ 1.8 (issue 2) for every scheme; and, as a sanity bound fixed a
+priori (not from the issue), L2 ≤ 1e-2 on the finest grid (3 % of ‖η‖₂ ≈ 0.35).
 """
 
 from __future__ import annotations
@@ -171,8 +175,15 @@ def l2_error(nx: int, end_time: float = END_TIME) -> float:
     return float(np.sqrt(np.sum(difference**2) * dx * dx))
 
 
+def _scheme_record(resolutions: list[int], errors: list[float]) -> CaseResult:
+    record = convergence_record(resolutions, errors, "nx")
+    error = errors[-1]
+    passed = error <= L2_THRESHOLD and record["order"] >= ORDER_THRESHOLD
+    return {"error": error, "passed": bool(passed), **record}
+
+
 def case_pfhub_bm7(quick: bool) -> CaseResult:
-    """PFHub BM7a (Allen-Cahn MMS) L2 error at t = 8; observed order ≥ 1.8.
+    """PFHub BM7a (Allen-Cahn MMS) L2 error at t = 8; observed order ≥ 1.8 for every scheme.
 
     Parameters
     ----------
@@ -180,19 +191,24 @@ def case_pfhub_bm7(quick: bool) -> CaseResult:
 
     Returns
     -------
-    record : ``error`` (L2 on the finest grid), ``threshold`` (sanity bound 1e-2), ``order``
-        and the per-resolution errors
+    record : the explicit scheme's ``error`` (L2 on the finest grid), ``order`` and
+        per-resolution errors at the top level, ``threshold`` (sanity bound 1e-2);
+        ``schemes`` holds the record of "explicit" and "imex_rk2" (with its step counts);
+        ``passed`` only if both passed
     """
+    from pfdem.verification.pfhub_bm7_imex import INTERFACE_CELLS_PER_STEP, l2_error_imex
+
     resolutions = [96, 192, 384] if quick else [128, 256, 512]
-    errors = [l2_error(nx) for nx in resolutions]
-    record = convergence_record(resolutions, errors, "nx")
-    error = errors[-1]
-    passed = error <= L2_THRESHOLD and record["order"] >= ORDER_THRESHOLD
+    explicit = _scheme_record(resolutions, [l2_error(nx) for nx in resolutions])
+    imex_runs = [l2_error_imex(nx) for nx in resolutions]
+    imex = _scheme_record(resolutions, [error for error, _ in imex_runs])
+    imex["steps"] = [steps for _, steps in imex_runs]
+    imex["interface_cells_per_step"] = INTERFACE_CELLS_PER_STEP
     return {
-        "error": error,
+        **explicit,
         "threshold": L2_THRESHOLD,
-        "passed": bool(passed),
+        "passed": explicit["passed"] and imex["passed"],
         "metric": "L2 error at t = 8 on the finest grid",
-        **record,
         "end_time": END_TIME,
+        "schemes": {"explicit": explicit, "imex_rk2": imex},
     }
