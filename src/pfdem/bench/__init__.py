@@ -19,6 +19,7 @@ _BENCHMARKS: dict[str, str] = {
     "allen_cahn_step": "pfdem.bench.phasefield:allen_cahn_benchmark",
     "diffusion_solve": "pfdem.bench.phasefield:diffusion_benchmark",
     "cost_growth": "pfdem.bench.phasefield:growth_benchmark",
+    "imex_bm7": "pfdem.bench.imex:imex_bm7_benchmark",
     "dem_step": "pfdem.bench.dem:dem_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",

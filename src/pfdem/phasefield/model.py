@@ -410,9 +410,11 @@ class PhaseFieldModel:
     def suggest_dt(self) -> float:
         """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits.
 
-        ``"imex_rk2"``: no stability limit; the largest ladder step ``dt_ref 2^(k/2)``
-        (k of either sign, at most ``dt_max``) with ``Δt max|∂η/∂t| ≤ max_eta_change``, the
-        rate being that of the last step (before the first, the explicit rate of the state).
+        ``"imex_rk2"``: no diffusion or exchange limit; the largest ladder step
+        ``dt_ref 2^(k/2)`` (k of either sign, at most ``dt_max``) with
+        ``Δt max|∂η/∂t| ≤ max_eta_change``, the rate being that of the last step (before the
+        first, the explicit rate of the state), and within the explicit reaction's own limit
+        ``2 s / (2h + 6 max|e_d|)``.
         """
         if self._helmholtz is not None:
             return self._accuracy_dt()
@@ -438,9 +440,12 @@ class PhaseFieldModel:
         rate = self.last_max_rate
         if rate <= 0.0 and self.eta.size:
             rate = float(np.max(np.abs(self.allen_cahn_rate(self.tilt()))))
-        if rate <= 0.0:
-            return self.dt_ref if self.dt_max is None else self.dt_max
-        rungs = math.floor(math.log(self.max_eta_change / rate / self.dt_ref, LADDER_RATIO))
+        p = self.params
+        reaction_limit = (
+            self.stability_safety * 2.0 / (2.0 * p.barrier_height + 6.0 * self._max_abs_tilt())
+        )
+        limit = reaction_limit if rate <= 0.0 else min(self.max_eta_change / rate, reaction_limit)
+        rungs = math.floor(math.log(limit / self.dt_ref, LADDER_RATIO))
         dt = self.dt_ref * LADDER_RATIO**rungs
         return dt if self.dt_max is None else min(dt, self.dt_max)
 

@@ -16,9 +16,9 @@ FFT pair and n_x/2 + 1 tridiagonal solves, O(n_x n_y).
 
 Step rule (accuracy target, not stability): the interface, whose height moves at most at
 max|α_t| ≤ A₁ + A₂C₂, advances at most :data:`INTERFACE_CELLS_PER_STEP` cells per step,
-Δt = c Δx / (A₁ + A₂C₂). Δt ∝ Δx and the scheme is second order in time, so the error is
-O(Δx²) as with the explicit step Δt ≈ 0.2Δx²/κ, at far fewer steps (35 against 600 at
-n_x = 192 for c = 0.5).
+Δt = c Δx / (A₁ + A₂C₂), at most the explicit double well's own limit 0.8 × 2/(2h).
+Δt ∝ Δx and the scheme is second order in time, so the error is O(Δx²) as with the explicit
+step Δt ≈ 0.2Δx²/κ, at far fewer steps (42 against 600 at n_x = 192 for c = 0.5).
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from pfdem.verification.pfhub_bm7 import (
     C2,
     END_TIME,
     KAPPA,
+    STABILITY_SAFETY,
     exact_solution,
     source_term,
 )
@@ -48,9 +49,14 @@ MAX_INTERFACE_SPEED = A1 + A2 * C2
 """Bound on |∂α/∂t| [length per time] (α_t = A₁ sin(B₁x) + A₂C₂ cos(B₂x + C₂t))."""
 
 
+REACTION_STEP_LIMIT = STABILITY_SAFETY * 2.0 / 2.0
+"""Stability limit of the explicit double well, 0.8 × 2/(2h) (binds only below nx ≈ 48; at
+nx ≤ 32, an interface under one cell wide, the run diverges and raises)."""
+
+
 def imex_step_size(nx: int, cells_per_step: float = INTERFACE_CELLS_PER_STEP) -> float:
-    """Δt = c Δx / max|α_t| (before rounding to a whole number of steps to t = 8)."""
-    return cells_per_step / nx / MAX_INTERFACE_SPEED
+    """Δt = min(c Δx / max|α_t|, 0.8 × 2/(2h)) (before rounding to whole steps to t = 8)."""
+    return min(cells_per_step / nx / MAX_INTERFACE_SPEED, REACTION_STEP_LIMIT)
 
 
 @numba.njit(cache=True)
@@ -127,5 +133,7 @@ def l2_error_imex(
         rate1 = rate(stage, t + GAMMA * dt)
         rhs = eta + dt * ((1.0 - GAMMA) * diffusion + DELTA * rate0 + (1.0 - DELTA) * rate1)
         eta = solver.solve(rhs + b * ghost_term(t + dt), b)
+    if not np.all(np.isfinite(eta)):
+        raise FloatingPointError(f"BM7 IMEX run diverged at nx = {nx}, dt = {dt:.3g}")
     difference = eta - exact_solution(x, y, steps * dt)
     return float(np.sqrt(np.sum(difference**2) * dx * dx)), steps
