@@ -19,8 +19,8 @@ and 50 in the pore (100 × contrast); k_diss = 0.1, k_prec = 0.05, β = 2 (the i
 for any β; with the physical 62.27 a supersaturation of 0.5 precipitates only 0.5/62 ≈ 0.008
 cell per cell of pore height, too little to exercise the precipitation branch).
 1000 steps of the model's own (suggested) step. Quick mode: 32² Cartesian cells, both
-solvers, both Allen-Cahn schemes (explicit and semi-implicit); full mode: 64² cells,
-Cartesian and axisymmetric, both solvers, both schemes.
+solvers, every Allen-Cahn scheme (explicit, semi-implicit, imex_rk2); full mode: 64² cells,
+Cartesian and axisymmetric, both solvers, every scheme.
 
 Thresholds (issue 2): relative drift ``max_t |M(t) - M(0)| / |M(0)| < 1e-10`` for every
 solver ("lu", "amg"), scheme and geometry; and both processes happened: the dissolved and
