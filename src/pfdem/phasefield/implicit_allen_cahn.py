@@ -50,6 +50,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
@@ -158,3 +159,40 @@ def imex_rk2_increment(
         rhs = field + dt * ((1.0 - GAMMA) * diffusion + DELTA * rate0 + (1.0 - DELTA) * rate1)
         increment[j] = solver.solve(rhs, diagonal, coefficient) - field
     return increment
+
+
+def imex_rk2_step(
+    solver: HelmholtzSolver,
+    diffusion: DiffusionSolver,
+    eta: NDArray[np.float64],
+    c: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    prescribed_tilt: NDArray[np.float64] | None,
+    barrier_height: float,
+    kappa: float,
+    kinetics: tuple[float, float, float],
+    dt: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """One ``"imex_rk2"`` step of η (all phases) and c; returns ``(η¹, c¹, max|Δη|/Δt)``.
+
+    With ``prescribed_tilt`` the tilt is explicit in the two stages and c takes the source
+    -β Σ_j Δη_j; without, the stages are tilt-free and the exchange with
+    ``kinetics = (k_diss, k_prec, β)`` is taken with the end-of-step solute c¹ (module
+    docstring), a linear sink of the solute solve. Either way c¹ - cⁿ = -β Σ_j Δη_j +
+    Δt ∇·(κ_c∇c¹), so ∫(c + β Σ_j η_j) is conserved to round-off.
+    """
+    k_diss, k_prec, beta = kinetics
+    coupled = prescribed_tilt is None
+    tilt = np.zeros(c.shape) if prescribed_tilt is None else prescribed_tilt
+    increment = imex_rk2_increment(solver, eta, tilt, barrier_height, kappa, dt)
+    if coupled:
+        drive = solid_activity - c
+        k = np.where(drive > 0.0, k_diss, k_prec)
+        weight = 6.0 * eta * (1.0 - eta)
+        reaction = beta * dt * k * weight.sum(axis=0)
+        source = -beta * increment.sum(axis=0) + reaction * solid_activity
+        c_new = diffusion.step(c, dt, source, reaction=reaction)
+        increment -= dt * k * (solid_activity - c_new) * weight
+    else:
+        c_new = diffusion.step(c, dt, -beta * increment.sum(axis=0))
+    return eta + increment, c_new, float(np.max(np.abs(increment))) / dt

@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
 from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads, laplacian_at_2d
-from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_increment
+from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_step
 from pfdem.phasefield.tilt import coupled_tilt
 
 ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit", "imex_rk2")
@@ -506,26 +506,21 @@ class PhaseFieldModel:
         self.eta += increment
 
     def _imex_step(self, dt: float) -> None:
-        """The ``"imex_rk2"`` scheme (:mod:`pfdem.phasefield.implicit_allen_cahn`)."""
+        """The ``"imex_rk2"`` scheme (``implicit_allen_cahn.imex_rk2_step``)."""
         assert self._helmholtz is not None
         p = self.params
-        coupled = self.prescribed_tilt is None
-        tilt = np.zeros(self.grid.shape) if coupled else self.tilt()
-        increment = imex_rk2_increment(
-            self._helmholtz, self.eta, tilt, p.barrier_height, p.kappa, dt
+        self.eta, self.c, self.last_max_rate = imex_rk2_step(
+            self._helmholtz,
+            self.diffusion,
+            self.eta,
+            self.c,
+            np.broadcast_to(self.solid_activity, self.grid.shape),
+            None if self.prescribed_tilt is None else self.tilt(),
+            p.barrier_height,
+            p.kappa,
+            (p.k_diss, p.k_prec, p.beta),
+            dt,
         )
-        if coupled:
-            drive = self.solid_activity - self.c
-            k = np.where(drive > 0.0, p.k_diss, p.k_prec)
-            weight = 6.0 * self.eta * (1.0 - self.eta)
-            reaction = p.beta * dt * k * weight.sum(axis=0)
-            source = -p.beta * increment.sum(axis=0) + reaction * self.solid_activity
-            self.c = self.diffusion.step(self.c, dt, source, reaction=reaction)
-            increment -= dt * k * (self.solid_activity - self.c) * weight
-        else:
-            self.c = self.diffusion.step(self.c, dt, -p.beta * increment.sum(axis=0))
-        self.last_max_rate = float(np.max(np.abs(increment))) / dt
-        self.eta = self.eta + increment
 
     def _fused_step(self, dt: float) -> None:
         coupled = self.prescribed_tilt is None
