@@ -11,7 +11,7 @@ from pfdem.operators import Laplacian
 from pfdem.phasefield.free_energy import equilibrium_profile, gradient_coefficient
 from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, dct_laplacian_eigenvalues
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
-from pfdem.verification.pfhub_bm7_imex import _PeriodicDirichletSolver
+from pfdem.verification.pfhub_bm7 import _PeriodicDirichletSolver
 
 
 @pytest.mark.parametrize(

@@ -4,7 +4,7 @@ Both codes solve BM7a to t = 8 on the same ``nx × nx/2`` grid (the 5-point Lapl
 same space error): forward Euler at its stability step Δt ≈ 0.2Δx²/κ
 (:func:`pfdem.verification.pfhub_bm7.l2_error`), and the second-order IMEX scheme at the step
 of its accuracy target, half a cell of interface advance per step
-(:func:`pfdem.verification.pfhub_bm7_imex.l2_error_imex`). "Equal accuracy": the IMEX L2
+(:func:`pfdem.verification.pfhub_bm7.l2_error_imex`). "Equal accuracy": the IMEX L2
 error within :data:`EQUAL_ERROR_TOLERANCE` of the explicit one (checked, reported as
 ``error_ratio``); a second IMEX run at a quarter cell per step, whose error is below the
 explicit one, is reported too. The two are timed alternately, best of ``repeat``; the ratio
@@ -17,8 +17,7 @@ import os
 import time
 from typing import Any
 
-from pfdem.verification.pfhub_bm7 import l2_error
-from pfdem.verification.pfhub_bm7_imex import INTERFACE_CELLS_PER_STEP, l2_error_imex
+from pfdem.verification.pfhub_bm7 import INTERFACE_CELLS_PER_STEP, l2_error, l2_error_imex
 
 SPEEDUP_TARGET = 3.0
 """Smallest explicit / IMEX time to solution at equal accuracy on the finest grid (issue 11)."""
