@@ -27,7 +27,6 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import optimize, stats
 
 FitModel = Literal["proportional", "linear", "power"]
 FIT_MODELS: tuple[FitModel, ...] = ("proportional", "linear", "power")
@@ -84,6 +83,17 @@ class Fit:
         }
 
 
+def t_quantile_975(dof: float) -> float:
+    """Student-t 97.5 % quantile with ``dof`` degrees of freedom (two-sided 95 % interval).
+
+    scipy.stats is imported here, at first use: it costs more than a second of start-up
+    on the run path, where no fit needs it.
+    """
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, dof))
+
+
 def _evaluate(
     model: str, params: Mapping[str, float], x: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -135,7 +145,7 @@ def _finish(
     if dof > 0 and cov_unscaled is not None:
         s2 = float(np.sum((y - y_fit) ** 2)) / dof
         se = np.sqrt(np.clip(np.diag(cov_unscaled) * s2, 0.0, None))
-        t = float(stats.t.ppf(0.975, dof))
+        t = t_quantile_975(dof)
     else:
         se = np.full(p, np.nan)
         t = np.nan
@@ -222,7 +232,7 @@ def fit_power(
             s2 = float(np.sum((ly - design @ np.array([b0, lna0])) ** 2)) / dof
             cov = np.linalg.inv(design.T @ design) * s2
             se_b, se_lna = float(np.sqrt(cov[0, 0])), float(np.sqrt(cov[1, 1]))
-            t = float(stats.t.ppf(0.975, dof))
+            t = t_quantile_975(dof)
         else:
             se_b = se_lna = t = math.nan
         return Fit(
@@ -245,6 +255,8 @@ def fit_power(
     x_ref, y_ref = float(np.exp(lx.mean())), float(np.exp(ly.mean()))
     xs, ys = xa / x_ref, ya / y_ref
     a0s = float(np.exp(lna0)) * x_ref**b0 / y_ref
+    from scipy import optimize
+
     with warnings.catch_warnings():  # the covariance is computed below, from the Jacobian
         warnings.simplefilter("ignore", optimize.OptimizeWarning)
         popt, _ = optimize.curve_fit(

@@ -25,9 +25,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import optimize, stats
 
-from pfdem.analysis.regression import Fit, fit_power
+from pfdem.analysis.regression import Fit, fit_power, t_quantile_975
 
 SPIERS_WINDOWS = ("whole", "eps_le_0.05", "eps_le_0.1", "late")
 """Names of the windows of :func:`fit_spiers_windows`."""
@@ -118,7 +117,7 @@ def fit_spiers(t: ArrayLike, eps: ArrayLike) -> SpiersFit:
     se_k = math.hypot(k / (a * b) * se_a, k * (1.0 / b - math.log(a) / b**2) * se_b)
     b_lo, b_hi = power.ci95["b"]
     n_ci = (1.0 / b_hi - 1.0, 1.0 / b_lo - 1.0) if b_lo > 0 else (1.0 / b_hi - 1.0, math.inf)
-    t_q = float(stats.t.ppf(0.975, power.dof)) if power.dof > 0 else math.nan
+    t_q = t_quantile_975(power.dof) if power.dof > 0 else math.nan
     fitted = power.predict(ta)
     r = float(np.corrcoef(ea, fitted)[0, 1])
     return SpiersFit(
@@ -206,6 +205,8 @@ def fit_spiers_offset(
     def model(tt: NDArray[np.float64], m: float, kk: float, e0: float) -> NDArray[np.float64]:
         return np.asarray(np.power(m * kk * tt + e0**m, 1.0 / m) - e0)
 
+    from scipy import optimize
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optimize.OptimizeWarning)
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -232,7 +233,7 @@ def fit_spiers_offset(
             m, kk = (float(v) for v in popt)
     se = np.sqrt(np.clip(np.diag(pcov), 0.0, None)) if np.all(np.isfinite(pcov)) else None
     dof = ta.size - n_params
-    t_q = float(stats.t.ppf(0.975, dof))
+    t_q = t_quantile_975(dof)
     k = kk * e_ref**m / t_ref
     se_m = float(se[0]) if se is not None else math.nan
     # ln k = ln K + m ln ε_max - ln t_max: se(k) from se(K) and se(m) (delta method)

@@ -95,9 +95,9 @@ def _finish(config: Config, scenario: Scenario, sim: Simulation, folder: RunFold
     folder.write_summary(summary)
     folder.update_meta(status=summary["status"], finished=now_iso())
     if config.output.figures:
-        from pfdem.plots.run_figures import redraw_run
+        from pfdem.plots.run_figures import draw_finished_run
 
-        redraw_run(folder.path)
+        draw_finished_run(folder.path, sim.run_record(summary))
     return RunResult(folder.path, summary)
 
 

@@ -16,12 +16,14 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from pfdem.driver.progress import Progress
+from pfdem.io.run_data import RunRecord, Snapshot, record_from_memory, snapshot_in_memory
 from pfdem.io.run_folder import RunFolder
 from pfdem.scenarios.base import Scenario
 
@@ -77,6 +79,8 @@ class Simulation:
         self.progress = progress
         self.rows: list[dict[str, float]] = []
         self.snapshot_index = 0
+        self.first_snapshot: Snapshot | None = None
+        self.last_snapshot: Snapshot | None = None
         self.initial_mass = scenario.mass()
         self.wall_time_before = 0.0
         self.stop_reason = ""
@@ -99,16 +103,23 @@ class Simulation:
 
     def write_snapshot(self) -> None:
         coords, fields = self.scenario.snapshot()
-        self.folder.write_snapshot(
-            self.snapshot_index,
-            self.scenario.time_s,
-            coords,
-            fields,
-            self.scenario.snapshot_attrs(),
-            self.vtk,
-        )
+        attrs = self.scenario.snapshot_attrs()
+        index, time_s = self.snapshot_index, self.scenario.time_s
+        self.folder.write_snapshot(index, time_s, coords, fields, attrs, self.vtk)
+        # Kept for the figures at the end (drawn from memory, not re-read from fields/).
+        self.last_snapshot = snapshot_in_memory(index, time_s, coords, fields, attrs)
+        if index == 0:
+            self.first_snapshot = self.last_snapshot
         self.snapshot_index += 1
         self.last_snapshot_time_s = self.scenario.time_s
+
+    def run_record(self, summary: Mapping[str, Any]) -> RunRecord | None:
+        """What the figures need, from memory; None when this process did not write the
+        run's first snapshot (a resumed run: its figures are drawn from the folder)."""
+        if self.first_snapshot is None or self.last_snapshot is None:
+            return None
+        name = self.scenario.name
+        return record_from_memory(name, summary, self.rows, self.first_snapshot, self.last_snapshot)
 
     def state_dict(self) -> dict[str, Any]:
         state = self.scenario.state_dict()

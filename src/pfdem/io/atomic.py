@@ -68,7 +68,7 @@ def write_text(target: str | Path, text: str) -> None:
 
 
 def write_json(target: str | Path, data: Any) -> None:
-    write_text(target, json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
+    write_text(target, json.dumps(data, indent=2, sort_keys=True, default=json_default) + "\n")
 
 
 def write_with(target: str | Path, writer: Callable[[IO[str]], None]) -> None:
@@ -77,7 +77,7 @@ def write_with(target: str | Path, writer: Callable[[IO[str]], None]) -> None:
         writer(fh)
 
 
-def _json_default(value: Any) -> Any:
+def json_default(value: Any) -> Any:
     import numpy as np
 
     if isinstance(value, np.generic):

@@ -200,39 +200,21 @@ class RunFolder:
         attrs: Mapping[str, Any],
         vtk: bool,
     ) -> None:
-        import xarray as xr
-
-        data_vars = {
-            name: xr.Variable(
-                spec.dims, spec.values, attrs={"units": spec.units, "long_name": spec.long_name}
-            )
+        time_attrs = {
+            "units": "s",
+            "standard_name": "time",
+            "axis": "T",
+            "long_name": "simulated time since the start of the run",
+        }
+        variables: dict[str, tuple[tuple[str, ...], NDArray[Any], Mapping[str, str]]] = {
+            name: (spec.dims, spec.values, {"units": spec.units, "long_name": spec.long_name})
             for name, spec in fields.items()
         }
-        coord_vars = {
-            name: xr.Variable((name,), values, attrs={"units": "m" if name.endswith("_m") else "1"})
-            for name, values in coords.items()
-        }
-        coord_vars[TIME_COORD] = xr.Variable(
-            (TIME_COORD,),
-            np.array([float(time_s)]),
-            attrs={
-                "units": "s",
-                "standard_name": "time",
-                "axis": "T",
-                "long_name": "simulated time since the start of the run",
-            },
-        )
-        dataset = xr.Dataset(data_vars, coords=coord_vars)
-        dataset.attrs.update(
-            {
-                "Conventions": "CF-1.8",
-                "time_s": float(time_s),
-                "snapshot": int(index),
-                **dict(attrs),
-            }
-        )
+        for name, values in coords.items():
+            variables[name] = ((name,), values, {"units": "m" if name.endswith("_m") else "1"})
+        variables[TIME_COORD] = ((TIME_COORD,), np.array([float(time_s)]), time_attrs)
         with atomic_path(self.snapshot_path(index)) as tmp:
-            dataset.to_netcdf(tmp, engine="netcdf4")
+            write_netcdf(tmp, variables, snapshot_global_attrs(index, time_s, attrs))
         if vtk:
             self._write_vtk(index, time_s, coords, fields)
 
@@ -315,6 +297,42 @@ class RunFolder:
 
     def has_checkpoint(self) -> bool:
         return (self.path / CHECKPOINT_FILE).exists()
+
+
+def snapshot_global_attrs(index: int, time_s: float, attrs: Mapping[str, Any]) -> dict[str, Any]:
+    """The global attributes of snapshot ``index``: CF convention, time, index, ``attrs``."""
+    return {"Conventions": "CF-1.8", "time_s": float(time_s), "snapshot": int(index), **attrs}
+
+
+def write_netcdf(
+    path: Path,
+    variables: Mapping[str, tuple[tuple[str, ...], NDArray[Any], Mapping[str, str]]],
+    attrs: Mapping[str, Any],
+) -> None:
+    """Write ``{name: (dims, values, attrs)}`` as a netCDF-4 file, as xarray would write it.
+
+    Written with netCDF4 directly: importing xarray (with pandas and the dask it probes for
+    when writing) took 2 s of a 4 s run. Float variables get ``_FillValue = NaN`` like
+    xarray's; a variable named as its only dimension is that dimension's coordinate, so
+    ``xr.open_dataset`` reads the file back as the same Dataset.
+    """
+    import netCDF4
+
+    sizes: dict[str, int] = {}
+    for name, (dims, values, _) in variables.items():
+        for dim, size in zip(dims, np.shape(values), strict=True):
+            if sizes.setdefault(dim, size) != size:
+                raise ValueError(f"{name}: dimension {dim} has size {size}, not {sizes[dim]}")
+    with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
+        for dim, size in sizes.items():
+            nc.createDimension(dim, size)
+        for name, (dims, values, var_attrs) in variables.items():
+            array = np.asarray(values)
+            fill = np.nan if np.issubdtype(array.dtype, np.floating) else None
+            var = nc.createVariable(name, array.dtype, dims, fill_value=fill)
+            var.setncatts(dict(var_attrs))
+            var[...] = array
+        nc.setncatts(dict(attrs))
 
 
 def _as_3d(values: NDArray[np.float64]) -> NDArray[np.float64]:

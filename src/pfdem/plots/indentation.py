@@ -1,4 +1,5 @@
-"""Figures of an indentation run, drawn from its run folder only.
+"""Figures of an indentation run, drawn from its :class:`~pfdem.io.run_data.RunRecord` (read
+from the run folder, or handed over from memory at the end of the run).
 
 - ``displacement.png``: indenter displacement vs time with the fitted steady rate;
 - ``saturation.png``: mean film and well saturations vs time, with the regime bands;
@@ -11,22 +12,22 @@ A partial run (no steady rate or means in its summary yet) is drawn without them
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import matplotlib.colors as mcolors
 import numpy as np
-import xarray as xr
 
-from pfdem.io.run_folder import FIGURES_DIR, RunFolder
+from pfdem.io.run_data import RunRecord
 from pfdem.plots.style import new_figure, save
 from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 
 DAY = 86400.0
 
 
-def _displacement(folder: RunFolder, out: Path) -> Path:
-    series, summary = folder.read_series(), folder.read_summary()
+def _displacement(record: RunRecord, out: Path) -> Path:
+    series, summary = record.series, record.summary
     fig, axes = new_figure()
     ax = axes[0][0]
     t = series["time_s"] / DAY
@@ -49,13 +50,13 @@ def _displacement(folder: RunFolder, out: Path) -> Path:
     return save(fig, out / "displacement.png")
 
 
-def _mean_label(name: str, summary: dict[str, Any], key: str) -> str:
+def _mean_label(name: str, summary: Mapping[str, Any], key: str) -> str:
     value = summary.get(key)
     return name if value is None else f"{name} (mean {100 * value:.0f} %)"
 
 
-def _saturation(folder: RunFolder, out: Path) -> Path:
-    series, summary = folder.read_series(), folder.read_summary()
+def _saturation(record: RunRecord, out: Path) -> Path:
+    series, summary = record.series, record.summary
     fig, axes = new_figure()
     ax = axes[0][0]
     t = series["time_s"] / DAY
@@ -87,31 +88,31 @@ def _saturation(folder: RunFolder, out: Path) -> Path:
     return save(fig, out / "saturation.png")
 
 
-def _fields(folder: RunFolder, out: Path) -> Path:
-    with xr.open_dataset(folder.snapshot_paths()[-1]) as ds:
-        horizontal = "r_m" if "r_m" in ds.coords else "x_m"
-        x = ds[horizontal].values * 1e6
-        z = ds["z_m"].values * 1e6
-        eta = ds["eta"].values[0]
-        kappa = ds["kappa_c"].values
-        # (title, colour-bar label, values, pcolormesh options)
-        maps: list[tuple[str, str, np.ndarray, dict[str, Any]]] = [
-            ("phase field", "η", eta, {"vmin": 0, "vmax": 1, "cmap": "viridis"}),
-            (
-                "solute in the fluid (grey: solid η > ½, or indenter)",
-                "c [mol/m³]",
-                np.where((eta > 0.5) | (kappa <= 0), np.nan, ds["c"].values),
-                {"cmap": "magma"},
-            ),
-            ("solid activity", "a_s", ds["a_s"].values, {"cmap": "cividis"}),
-            (
-                "diffusivity (white: κ_c = 0, no transport: solid, indenter)",
-                "κ_c [m²/s]",
-                np.where(kappa > 0, kappa, np.nan),
-                {"cmap": "plasma", "norm": mcolors.LogNorm()},
-            ),
-        ]
-        time_s = float(ds.attrs["time_s"])
+def _fields(record: RunRecord, out: Path) -> Path:
+    snapshot = record.last_snapshot
+    horizontal = "r_m" if "r_m" in snapshot.coords else "x_m"
+    x = snapshot.coords[horizontal] * 1e6
+    z = snapshot.coords["z_m"] * 1e6
+    eta = snapshot.fields["eta"][0]
+    kappa = snapshot.fields["kappa_c"]
+    # (title, colour-bar label, values, pcolormesh options)
+    maps: list[tuple[str, str, np.ndarray, dict[str, Any]]] = [
+        ("phase field", "η", eta, {"vmin": 0, "vmax": 1, "cmap": "viridis"}),
+        (
+            "solute in the fluid (grey: solid η > ½, or indenter)",
+            "c [mol/m³]",
+            np.where((eta > 0.5) | (kappa <= 0), np.nan, snapshot.fields["c"]),
+            {"cmap": "magma"},
+        ),
+        ("solid activity", "a_s", snapshot.fields["a_s"], {"cmap": "cividis"}),
+        (
+            "diffusivity (white: κ_c = 0, no transport: solid, indenter)",
+            "κ_c [m²/s]",
+            np.where(kappa > 0, kappa, np.nan),
+            {"cmap": "plasma", "norm": mcolors.LogNorm()},
+        ),
+    ]
+    time_s = snapshot.time_s
     fig, axes = new_figure(2, 2, width=5.0, height=2.6)
     for ax, (title, label, values, kwargs) in zip(axes.ravel(), maps, strict=True):
         if label.startswith("c "):
@@ -126,7 +127,6 @@ def _fields(folder: RunFolder, out: Path) -> Path:
     return save(fig, out / "fields.png")
 
 
-def draw(run_dir: Path) -> list[Path]:
-    folder = RunFolder(run_dir)
-    out = run_dir / FIGURES_DIR
-    return [_displacement(folder, out), _saturation(folder, out), _fields(folder, out)]
+def draw(record: RunRecord, out: Path) -> list[Path]:
+    """Write displacement.png, saturation.png and fields.png into ``out``."""
+    return [_displacement(record, out), _saturation(record, out), _fields(record, out)]

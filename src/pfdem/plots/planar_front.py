@@ -4,16 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import xarray as xr
-
-from pfdem.io.run_folder import FIGURES_DIR, RunFolder
+from pfdem.io.run_data import RunRecord
 from pfdem.plots.style import new_figure, save
 
 
-def draw(run_dir: Path) -> list[Path]:
-    folder = RunFolder(run_dir)
-    series = folder.read_series()
-    summary = folder.read_summary()
+def draw(record: RunRecord, out: Path) -> list[Path]:
+    """Write front_position.png into ``out``."""
+    series, summary = record.series, record.summary
     fig, axes = new_figure(2)
     ax = axes[0][0]
     ax.plot(
@@ -28,12 +25,14 @@ def draw(run_dir: Path) -> list[Path]:
     ax.set_ylabel("front position [µm]")
     ax.legend()
     ax = axes[0][1]
-    snapshots = folder.snapshot_paths()
-    for path in dict.fromkeys((snapshots[0], snapshots[-1])):
-        with xr.open_dataset(path) as ds:
-            eta = ds["eta"].values[0].mean(axis=-1)
-            ax.plot(ds["x_m"].values * 1e6, eta, label=f"t = {ds.attrs['time_s'] / 3600:.3g} h")
+    snapshots = [record.first_snapshot]
+    if record.last_snapshot.attrs["snapshot"] != record.first_snapshot.attrs["snapshot"]:
+        snapshots.append(record.last_snapshot)
+    for snapshot in snapshots:
+        eta = snapshot.fields["eta"][0].mean(axis=-1)
+        label = f"t = {snapshot.time_s / 3600:.3g} h"
+        ax.plot(snapshot.coords["x_m"] * 1e6, eta, label=label)
     ax.set_xlabel("x [µm]")
     ax.set_ylabel("η (column mean)")
     ax.legend()
-    return [save(fig, run_dir / FIGURES_DIR / "front_position.png")]
+    return [save(fig, out / "front_position.png")]

@@ -1,7 +1,14 @@
-"""Redraw a run's figures from its folder (no re-run): dispatch on the scenario name.
+"""A run's figures: dispatch on the scenario name, one drawing code path for two sources.
 
-A run that did not reach its end (interrupted, failed, killed, still running) is drawn from
-what it has (its series so far, its snapshots), and every figure says so in a red banner.
+Each figure module's ``draw(record, out_dir)`` takes a :class:`~pfdem.io.run_data.RunRecord`:
+at the end of a run the driver hands over the record it holds in memory
+(:func:`draw_finished_run`); ``pfdem plot DIR`` reads the same record from the folder alone
+(:func:`redraw_run`). A run that did not reach its end (interrupted, failed, killed, still
+running) is drawn from what its folder has (its series so far, its snapshots), and every
+figure says so in a red banner.
+
+The modules in ``_FOLDER_ONLY`` still take the run folder (``draw(run_dir)``) and read it
+themselves, also at the end of a run.
 """
 
 from __future__ import annotations
@@ -10,8 +17,10 @@ import importlib
 import json
 import logging
 from pathlib import Path
+from types import ModuleType
 
 from pfdem.io.lock import RunFolderBusyError, RunFolderLock
+from pfdem.io.run_data import RunRecord, read_run_record
 from pfdem.io.run_folder import FIGURES_DIR, META_FILE, RunFolder
 from pfdem.plots.style import figure_note
 
@@ -23,22 +32,44 @@ _FIGURE_MODULES = {
     "packing": "pfdem.plots.packing",
     "planar_front": "pfdem.plots.planar_front",
 }
+_FOLDER_ONLY = frozenset({"grain_on_plate", "packing"})
+
+
+def _figure_module(scenario: str) -> ModuleType:
+    if scenario not in _FIGURE_MODULES:
+        raise ValueError(f"no figures registered for scenario {scenario!r}")
+    return importlib.import_module(_FIGURE_MODULES[scenario])
 
 
 def redraw_run(run_dir: str | Path) -> list[Path]:
-    """Draw every figure of the run in ``run_dir/figures``; returns the files written."""
+    """Draw every figure of the run in ``run_dir/figures`` from the folder alone; returns the
+    files written."""
     run_dir = Path(run_dir)
-    meta = json.loads((run_dir / META_FILE).read_text())
-    scenario = meta["scenario"]
-    if scenario not in _FIGURE_MODULES:
-        raise ValueError(f"no figures registered for scenario {scenario!r}")
-    module = importlib.import_module(_FIGURE_MODULES[scenario])
-    (run_dir / FIGURES_DIR).mkdir(exist_ok=True)
-    note = partial_note(RunFolder(run_dir))
+    scenario = json.loads((run_dir / META_FILE).read_text())["scenario"]
+    module = _figure_module(scenario)
+    out = run_dir / FIGURES_DIR
+    out.mkdir(exist_ok=True)
+    folder = RunFolder(run_dir)
+    note = partial_note(folder)
     if note:
         log.warning("%s: %s", run_dir, note)
     with figure_note(note):
-        written: list[Path] = module.draw(run_dir)
+        if scenario in _FOLDER_ONLY:
+            written: list[Path] = module.draw(run_dir)
+        else:
+            written = module.draw(read_run_record(folder), out)
+    return written
+
+
+def draw_finished_run(run_dir: str | Path, record: RunRecord | None) -> list[Path]:
+    """Draw the figures of the run that has just finished in ``run_dir`` from ``record``
+    (its results in memory); from the folder when there is none (a resumed run) or the
+    scenario's figures read the folder themselves."""
+    if record is None or record.scenario in _FOLDER_ONLY:
+        return redraw_run(run_dir)
+    out = Path(run_dir) / FIGURES_DIR
+    out.mkdir(exist_ok=True)
+    written: list[Path] = _figure_module(record.scenario).draw(record, out)
     return written
 
 

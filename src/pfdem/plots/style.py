@@ -1,4 +1,8 @@
-"""Shared matplotlib set-up: headless backend, readable publication style, atomic saving."""
+"""Shared matplotlib set-up: headless backend, readable publication style, atomic saving.
+
+Figures are :class:`~matplotlib.figure.Figure` objects made without pyplot (no global figure
+manager to close, and pyplot's import, a third of matplotlib's, stays off the run path).
+"""
 
 from __future__ import annotations
 
@@ -11,7 +15,6 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from pfdem.io.atomic import atomic_path
@@ -45,10 +48,9 @@ def figure_note(text: str | None) -> Iterator[None]:
 def new_figure(
     ncols: int = 1, nrows: int = 1, width: float = 5.0, height: float = 3.6
 ) -> tuple[Figure, Any]:
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(
-            nrows, ncols, figsize=(width * ncols, height * nrows), squeeze=False
-        )
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(width * ncols, height * nrows))
+        axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
 
 
@@ -57,7 +59,6 @@ def save(fig: Figure, path: Path) -> Path:
     if note:
         title = fig.get_suptitle()
         fig.suptitle(f"{note}\n{title}" if title else note, color="tab:red", fontsize=9)
-    with plt.rc_context(STYLE), atomic_path(path) as tmp:
+    with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."))
-    plt.close(fig)
     return path
