@@ -22,6 +22,7 @@ _BENCHMARKS: dict[str, str] = {
     "dem_step": "pfdem.bench.dem:dem_benchmark",
     "packing_iteration": "pfdem.bench.packing:packing_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
+    "main_job_startup": "pfdem.bench.startup:startup_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
 }
 

@@ -97,7 +97,9 @@ def _finish(config: Config, scenario: Scenario, sim: Simulation, folder: RunFold
     if config.output.figures:
         from pfdem.plots.run_figures import draw_finished_run
 
+        t0 = time.perf_counter()
         draw_finished_run(folder.path, sim.run_record(summary))
+        folder.update_meta(figures_wall_time_s=time.perf_counter() - t0)
     return RunResult(folder.path, summary)
 
 
