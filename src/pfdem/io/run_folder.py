@@ -7,7 +7,8 @@
     fields/          netCDF snapshots (``snapshot_0000.nc`` ..., CF time coordinate ``time``),
                      VTK image data (.vti) and their ParaView index ``snapshots.pvd``
     checkpoint.npz   last checkpoint (state of the model and of the driver)
-    figures/         the scenario's figures, drawn from the files above
+    figures/         the scenario's figures (:mod:`pfdem.io.run_data`: drawn from memory at the
+                     end of a run, redrawn from the files above by ``pfdem plot``)
 
 Every file is written atomically (:mod:`pfdem.io.atomic`); while a run writes the folder it
 holds the folder's lock (:mod:`pfdem.io.lock`).
