@@ -175,6 +175,16 @@ class DirectLUSolver(DiffusionSolver):
     packing-like map (κ_c = 0 in grains, 29 % diffusive cells, 256²) MMD(AᵀA+A) took 8.4 s to
     factorise and 35 ms per solve against 0.07 s and 1.7 ms with COLAMD; on a fully diffusive
     two-region map (256²) MMD(AᵀA+A) was 2.4× faster per solve (16 against 39 ms).
+
+    MMD(AᵀA+A) is a symmetric ordering, so it is applied symmetrically (SuperLU's
+    ``SymmetricMode``, rows permuted as the columns) without threshold pivoting
+    (``diag_pivot_thresh = 0``). That is stable here: ``V - θΔt K`` has positive diagonal,
+    non-positive off-diagonals and column sums ``V > 0`` (``1ᵀK = 0``), i.e. it is strictly
+    column diagonally dominant, and Gaussian elimination keeps that property, so the
+    diagonal is always the largest pivot of its column. With SuperLU's default (pivoting on,
+    columns permuted only) the 50-grain packing map (50 330 diffusive cells of 66 778) took
+    12.2 s to factorise; symmetric and without pivoting 0.40 s, with 41 % fewer factor
+    entries than COLAMD (``pfdem bench --only packing_iteration``, docs/performance.md).
     """
 
     name = "lu"
@@ -187,7 +197,15 @@ class DirectLUSolver(DiffusionSolver):
         return "MMD_AT_PLUS_A" if share >= self.dense_fraction else "COLAMD"
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
-        return spla.splu(system.tocsc(), permc_spec=self.ordering)
+        ordering = self.ordering
+        if ordering == "MMD_AT_PLUS_A":
+            return spla.splu(
+                system.tocsc(),
+                permc_spec=ordering,
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        return spla.splu(system.tocsc(), permc_spec=ordering)
 
     reactive_tolerance: ClassVar[float] = 1e-12
 

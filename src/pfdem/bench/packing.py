@@ -6,9 +6,10 @@ exchange (polygons, DEM equilibrium, remap, zones and maps: timed on the second 
 the first only seats the grains), the first phase-field step after it (which refactorises the
 implicit solute matrix for the new κ_c map: scipy's SuperLU with the default ``lu`` solver),
 and the other phase-field steps of one coupling interval (the mean of timed steps × their
-number at that step size). Reported: the three parts, their sum, the fitted growth exponent
-of the sum vs the grain count (target <= 1.2, issue 9), the bytes of the phase fields and the
-process's peak resident memory at the largest count (target: fits in 4 GiB).
+number at that step size). A first 10-grain iteration, not reported, compiles the kernels.
+Reported: the three parts, their sum, the fitted growth exponent of the sum vs the grain
+count (target <= 1.2, issue 9), the bytes of the phase fields and the process's peak
+resident memory at the largest count (target: fits in 4 GiB).
 
 Run: ``pfdem bench --only packing_iteration`` (a few minutes), or ``quick=True``
 (10, 20, 40 grains).
@@ -70,6 +71,7 @@ def _iteration(n_grains: int, n_steps: int) -> dict[str, float]:
 def packing_benchmark(quick: bool = False) -> dict[str, Any]:
     """Seconds per coupling iteration at 10, 50, 200 grains (10, 20, 40 when ``quick``)."""
     counts = [10, 20, 40] if quick else [10, 50, 200]
+    _iteration(counts[0], 1)  # warm-up: JIT compilation of the kernels is not an iteration
     rows = [_iteration(n, 5 if quick else 10) for n in counts]
     cost = [r["iteration_s"] for r in rows]
     slope = float(np.polyfit(np.log(counts), np.log(cost), 1)[0])

@@ -38,13 +38,14 @@ from pfdem.dem.pair_geometry import (
 )
 from pfdem.dem.polygon import MassProperties, Polygon, convex_decomposition, regular_polygon
 from pfdem.dem.system import Contact, DEMSystem, EnergyBudget, RigidDisplacement, Stages
-from pfdem.dem.vtk_output import write_dem_vtk, write_pvd
+from pfdem.dem.vtk_output import DEMFrame, write_dem_frame_vtk, write_dem_vtk, write_pvd
 
 __all__ = [
     "DOF_NAMES",
     "Body",
     "Contact",
     "ContactLaw",
+    "DEMFrame",
     "DEMInputError",
     "DEMSystem",
     "EnergyBudget",
@@ -80,6 +81,7 @@ __all__ = [
     "regular_polygon",
     "relax_to_equilibrium",
     "volumetric_normal_force",
+    "write_dem_frame_vtk",
     "write_dem_vtk",
     "write_pvd",
 ]

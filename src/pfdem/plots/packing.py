@@ -5,8 +5,16 @@
 - ``contact_pressure.png``: mean, median and 10–90 % band of the contact pressures vs time,
   with the contact width (median) on a second axis;
 - ``coordination.png``: coordination number and pore supersaturation vs time;
-- ``packing.png``: η_j = ½ outlines of the grains at the first and last snapshots, walls;
-- ``movie.gif``: Σ η and c of every snapshot (Pillow writer).
+- ``packing.png``: η_j = ½ outlines of the grains at the first and last snapshots, walls, and
+  the contact network (force chains) of the last snapshot;
+- ``movie.gif``: Σ η with the contact network, and c, of every snapshot (Pillow writer).
+
+The contact network is drawn from the DEM state stored in each snapshot
+(:mod:`pfdem.scenarios.packing.dem_series`): one segment per contact, grain centroid →
+contact point → other grain's centroid (a wall contact: grain centroid → contact point), its
+width proportional to the normal force (the largest of the run: 4 pt). With
+``output.vtk = true`` the same states are also written as a DEM VTK time series
+(``fields/dem_*.vtu``, ``dem_bodies.pvd``, ``dem_contacts.pvd``).
 """
 
 from __future__ import annotations
@@ -17,8 +25,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from pfdem.io.run_folder import FIGURES_DIR, RunFolder
+from pfdem.dem import DEMFrame
+from pfdem.io.run_folder import CONFIG_FILE, FIGURES_DIR, RunFolder
 from pfdem.plots.style import new_figure, save
+from pfdem.scenarios.packing.dem_series import read_dem_frames, write_dem_series
 
 DAY = 86400.0
 
@@ -35,6 +45,37 @@ def _strain(ax: Any, t: Any, series: Any, summary: Any) -> None:
     ax.legend()
 
 
+def network_segments(frame: DEMFrame, n_grains: int) -> tuple[list[Any], Any]:
+    """Segments (µm) of the contact network and their normal forces (N); module doc."""
+    segments = []
+    um = 1e6
+    for k in range(frame.n_contacts):
+        i, j = (int(b) for b in frame.contact_bodies[k])
+        point = frame.contact_points_m[k] * um
+        ends = [frame.centroids_m[b] * um for b in (i, j) if b < n_grains]
+        if len(ends) == 2:
+            segments.append([ends[0], point, ends[1]])
+        elif ends:
+            segments.append([ends[0], point])
+    forces = frame.normal_force_n[
+        [k for k in range(frame.n_contacts) if min(frame.contact_bodies[k]) < n_grains]
+    ]
+    return segments, forces
+
+
+def _widths(forces: Any, largest: float) -> Any:
+    return 0.3 + 3.7 * np.asarray(forces) / largest if largest > 0 else np.ones(len(forces))
+
+
+def _vtk_wanted(run_dir: Path) -> bool:
+    import tomllib
+
+    path = run_dir / CONFIG_FILE
+    if not path.is_file():
+        return False
+    return bool(tomllib.loads(path.read_text()).get("output", {}).get("vtk", True))
+
+
 def _movie(folder: RunFolder, path: Path) -> Path | None:
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -42,6 +83,9 @@ def _movie(folder: RunFolder, path: Path) -> Path | None:
     snapshots = folder.snapshot_paths()
     if not snapshots:
         return None
+    from matplotlib.collections import LineCollection
+
+    dem = {t: (n, f) for t, n, f in read_dem_frames(folder.path)}
     frames = []
     for p in snapshots:
         with xr.open_dataset(p) as ds:
@@ -56,7 +100,21 @@ def _movie(folder: RunFolder, path: Path) -> Path | None:
     hi = max(float(f[2].max()) for f in frames)
     im1 = a1.imshow(c, origin="lower", extent=ext, vmin=lo, vmax=hi, cmap="viridis")
     fig.colorbar(im1, ax=a1, label="c [mol/m³]")
-    a0.set_title("Σ η")
+    networks = []
+    for t, *_ in frames:
+        n_grains, frame = dem.get(t, (0, None))
+        networks.append(network_segments(frame, n_grains) if frame is not None else ([], []))
+    largest = max((float(np.max(f)) for _, f in networks if len(f)), default=0.0)
+    lines = LineCollection([], colors="tab:red", alpha=0.8)
+    a0.add_collection(lines)
+
+    def set_network(k: int) -> None:
+        segments, forces = networks[k]
+        lines.set_segments(segments)
+        lines.set_linewidth(_widths(forces, largest))
+
+    set_network(0)
+    a0.set_title("Σ η, contact network (width ∝ F_n)")
     for a in (a0, a1):
         a.set_xlabel("x [µm]")
     a0.set_ylabel("y [µm]")
@@ -66,8 +124,9 @@ def _movie(folder: RunFolder, path: Path) -> Path | None:
         t, e, cc, _, _ = frames[k]
         im0.set_data(e)
         im1.set_data(cc)
+        set_network(k)
         title.set_text(f"t = {t / DAY:.3g} day")
-        return im0, im1, title
+        return im0, im1, lines, title
 
     anim = FuncAnimation(fig, update, frames=len(frames))
     anim.save(path, writer=PillowWriter(fps=4))
@@ -130,6 +189,16 @@ def draw(run_dir: Path) -> list[Path]:
                 walls = ds["walls"].values.T
                 ax.plot([], [], color=colour, label=f"t = {ds.attrs['time_s'] / DAY:.3g} day")
         ax.contourf(x, y, walls, levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.2)
+        dem = read_dem_frames(run_dir)
+        if dem:
+            from matplotlib.collections import LineCollection
+
+            _, n_grains, frame = dem[-1]
+            segments, forces = network_segments(frame, n_grains)
+            largest = float(np.max(forces)) if len(forces) else 0.0
+            ax.add_collection(LineCollection(segments, colors="tab:red",
+                                             linewidths=_widths(forces, largest)))  # fmt: skip
+            ax.plot([], [], color="tab:red", label="contact network (last, width ∝ F_n)")
         ax.set_aspect("equal")
         ax.set_xlabel("x [µm]")
         ax.set_ylabel("y [µm]")
@@ -138,4 +207,6 @@ def draw(run_dir: Path) -> list[Path]:
         movie = _movie(folder, out / "movie.gif")
         if movie is not None:
             written.append(movie)
+    if _vtk_wanted(run_dir):
+        written += write_dem_series(run_dir)
     return written

@@ -68,3 +68,21 @@ def test_vtk_files_hold_every_body_and_contact(tmp_path) -> None:  # type: ignor
     text = bodies.read_text(errors="replace")
     assert 'NumberOfCells="3"' in text and "normal" not in text
     assert 'NumberOfCells="2"' in contacts.read_text(errors="replace")
+
+
+def test_dem_frame_round_trips_through_flat_arrays() -> None:
+    from pfdem.dem import DEMFrame
+
+    system = squeezed_square(1e-3, 1e-5, 1e15, 1e-4)
+    system.update_contacts()
+    frame = DEMFrame.from_system(system)
+    assert frame.n_bodies == 3 and frame.n_contacts == 2
+    assert np.allclose(frame.body_vertices(1), system.polygon(1).vertices)
+    back = DEMFrame.from_arrays(frame.to_arrays())
+    for name in ("vertex_counts", "vertices_m", "centroids_m", "wall", "contact_bodies",
+                 "contact_points_m", "normal_force_n", "tangential_force_n"):  # fmt: skip
+        assert np.array_equal(getattr(back, name), getattr(frame, name)), name
+    none = {
+        k: v for k, v in frame.to_arrays().items() if not k.startswith(("contact", "n", "t", "o"))
+    }
+    assert DEMFrame.from_arrays(none).n_contacts == 0  # missing contact arrays: no contacts

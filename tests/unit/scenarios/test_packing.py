@@ -145,8 +145,23 @@ def test_first_coupling_maps(examples_dir):
     assert c["mean_pressure_pa"] > 0.5 * scenario.s.stress_pa
 
 
+def test_grid_cells_without_building(examples_dir, tmp_path):
+    config = file_config(examples_dir, write_csv(tmp_path / "g.csv", two_grains()))
+    assert Packing.grid_cells(config) == Packing(config).grid.size  # file grains: exact
+    generated = load_config(examples_dir / "packing.toml", QUIET)
+    estimate, actual = Packing.grid_cells(generated), Packing(generated).grid.size
+    assert actual <= estimate <= 1.3 * actual  # packed height from the porosity bound
+
+
 def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
+    from pfdem.scenarios.packing.dem_series import read_dem_frames
+
     result = pfdem.run(examples_dir / "packing.toml", tmp_path / "p", SHORT)
+    frames = read_dem_frames(tmp_path / "p")
+    assert len(frames) >= 2  # the DEM state of every snapshot, for the network and the VTK
+    time_s, n_grains, frame = frames[-1]
+    assert n_grains == 12 and frame.n_bodies == 16 and frame.n_contacts >= 12
+    assert time_s == pytest.approx(43200.0)
     s = result.summary
     assert s["status"] == "completed" and s["last_dem_status"] == "CONVERGED"
     assert 0 < s["final_axial_strain"] < 0.05
@@ -165,6 +180,24 @@ def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monk
         crash_step=20,
     )
     assert resumed.summary["final_axial_strain"] == reference.summary["final_axial_strain"]
+
+
+def test_dem_vtk_series_at_the_snapshot_times(examples_dir, tmp_path):
+    from xml.etree import ElementTree
+
+    out = tmp_path / "v"
+    overrides = [*SHORT, "run.end_time_s=17280", "output.snapshot_interval_s=8640",
+                 "output.vtk=true", "output.figures=true"]  # fmt: skip
+    pfdem.run(examples_dir / "packing.toml", out, overrides)
+    for kind in ("bodies", "contacts"):
+        entries = list(ElementTree.parse(out / "fields" / f"dem_{kind}.pvd").iter("DataSet"))
+        times = [float(e.get("timestep", "nan")) for e in entries]
+        assert times[0] == 0.0 and times[-1] == pytest.approx(17280.0) and len(times) == 3
+        for e in entries:
+            assert (out / "fields" / str(e.get("file"))).is_file()
+    text = (out / "fields" / "dem_0002_bodies.vtu").read_text(errors="replace")
+    assert 'NumberOfCells="16"' in text  # 12 grains and 4 walls
+    assert (out / "figures" / "movie.gif").is_file()
 
 
 def test_dem_that_does_not_converge_stops_the_run_with_its_checkpoint(

@@ -34,13 +34,14 @@ from pfdem.config import Config, ConfigError
 from pfdem.coupling.dem_to_pf import contact_pressure, contact_width
 from pfdem.coupling.diffusivity_map import connected_map
 from pfdem.coupling.pf_to_dem import grain_polygon
-from pfdem.dem import Polygon
+from pfdem.dem import DEMFrame, Polygon
 from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
+from pfdem.scenarios.packing.box import grain_pad, grid_shape, wall_cells
 from pfdem.scenarios.packing.config import PackingSection
 from pfdem.scenarios.packing.grains import contact_law, load_grains
 from pfdem.scenarios.packing.phase_maps import (
@@ -52,6 +53,8 @@ from pfdem.scenarios.packing.phase_maps import (
 
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
+#: porosity (pore area / box area below the piston) above which no packed sample is expected
+PACKED_POROSITY_BOUND = 0.45
 #: gap (cells) kept between the boxes of two grains of one order parameter
 COLOUR_GAP_CELLS = 2
 
@@ -89,13 +92,12 @@ class Packing(Scenario):
         self.n_grains = len(grains)
         self.mean_radius_m = float(np.mean([math.sqrt(g.area / math.pi) for g in grains]))
         self.law = contact_law(s, self.mean_radius_m)
-        self.wall_cells = nw = math.ceil(2 * w) + 2
-        self.pad = math.ceil(w) + 3
+        self.wall_cells = nw = wall_cells(w)
+        self.pad = grain_pad(w)
         self.inner_cells = math.ceil(width / dx - 1e-9)
         self.width_m = self.inner_cells * dx
         top = max(float(g.vertices[:, 1].max()) for g in grains)
-        nx = 2 * nw + self.inner_cells
-        ny = nw + math.ceil(top / dx) + self.pad + nw
+        nx, ny = grid_shape(w, dx, width, top)
         self.grid = Grid((nx, ny), 1.0, "cartesian")
         self.offset_m = np.array([nw * dx, nw * dx])
         self.piston_y_m = nw * dx + top
@@ -132,6 +134,39 @@ class Packing(Scenario):
         self.contact: dict[str, float] = {}
         self.dem_status = ""
         self.dem_iterations = 0
+        self.dem_frame: DEMFrame | None = None
+
+    @classmethod
+    def grid_cells(cls, config: Config) -> int:
+        """Cells of the grid, without packing or allocating (for the memory preflight).
+
+        File grains: exact (their highest vertex). Generated grains: their packed height is
+        taken as ∫ grains / (W (1 - φ_b)) with the porosity bound φ_b =
+        :data:`PACKED_POROSITY_BOUND` (capped by the height of their initial grid,
+        :func:`pfdem.dem.generator.irregular_grains`, no DEM): an estimate from above for
+        packings under stress (measured porosities 0.25-0.33).
+        """
+        s: PackingSection = config.scenario  # type: ignore[assignment]
+        w = config.phase_field.interface_width_cells
+        if s.source == "file":
+            from pfdem.scenarios.packing.grains import read_grains_file
+
+            grains = read_grains_file(s.grains_file)
+            width = s.box_width_m
+            top = max(float(g.vertices[:, 1].max()) for g in grains) if grains else 0.0
+        else:
+            from pfdem.dem import PackingSpec
+            from pfdem.dem.generator import irregular_grains
+
+            spec = PackingSpec(
+                n_grains=s.n_grains, mean_radius_m=s.mean_radius_m, radius_cv=s.radius_cv,
+                irregularity=s.irregularity, n_vertices=s.n_vertices, seed=s.seed,
+            )  # fmt: skip
+            grains, width, grid_top = irregular_grains(spec)
+            area = sum(g.area for g in grains)
+            top = min(grid_top, area / (width * (1.0 - PACKED_POROSITY_BOUND)))
+        nx, ny = grid_shape(w, s.cell_size_m, width, top)
+        return nx * ny
 
     # -- geometry -----------------------------------------------------------------------------
     def _wall_masks(self) -> dict[str, BoolArray]:
@@ -219,6 +254,7 @@ class Packing(Scenario):
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
         system = self.dem_equilibrium(self.grain_polygons_m())
+        self.dem_frame = DEMFrame.from_system(system)
         before = float(model.eta.sum())
         for j in range(self.n_grains):
             move = system.displacement(j)
@@ -370,6 +406,17 @@ class Packing(Scenario):
             "walls": FieldSpec(walls.astype(float), dims, "1", "walls, floor and piston"),
         }
 
+    def snapshot_attrs(self) -> Mapping[str, Any]:
+        """The base attributes and the DEM state of the last coupling as ``dem_*`` arrays
+        (:meth:`DEMFrame.to_arrays`; bodies are the grains, then floor, left, right, piston)."""
+        attrs = dict(super().snapshot_attrs())
+        if self.dem_frame is not None:
+            attrs["dem_grains"] = self.n_grains
+            for key, value in self.dem_frame.to_arrays().items():
+                if value.size:  # netCDF takes no empty attribute
+                    attrs[f"dem_{key}"] = value
+        return attrs
+
     # -- checkpoints --------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
@@ -377,6 +424,9 @@ class Packing(Scenario):
         state["packing.colour"] = self.boxes.colour.copy()
         state["packing.contact"] = dict(self.contact)
         state["packing.dem_status"] = self.dem_status
+        if self.dem_frame is not None:
+            for key, value in self.dem_frame.to_arrays().items():
+                state[f"packing.dem.{key}"] = value.copy()
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
@@ -385,4 +435,7 @@ class Packing(Scenario):
         self.boxes.colour = np.array(state["packing.colour"], dtype=np.int64)
         self.contact = {k: float(v) for k, v in state["packing.contact"].items()}
         self.dem_status = str(state["packing.dem_status"])
+        prefix = "packing.dem."
+        frame = {k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)}
+        self.dem_frame = DEMFrame.from_arrays(frame) if frame else None
         self.masks = self._wall_masks()
