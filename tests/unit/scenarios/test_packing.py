@@ -11,6 +11,7 @@ import pfdem
 from conftest import crash_and_resume
 from pfdem.config import ConfigError, load_config
 from pfdem.dem import regular_polygon
+from pfdem.io.run_folder import RunFolder
 from pfdem.scenarios.packing.phase_maps import GrainBoxes, colour_grains
 from pfdem.scenarios.packing.scenario import Packing
 
@@ -145,6 +146,17 @@ def test_first_coupling_maps(examples_dir):
     assert c["mean_pressure_pa"] > 0.5 * scenario.s.stress_pa
 
 
+def test_rearrangement_measures():
+    from pfdem.scenarios.packing.rearrangement import contact_changes, pair_array, strong_network
+
+    before = pair_array({(0, 1), (1, 2), (2, 5)})
+    assert contact_changes(None, {(0, 1)}) == (0, 0)
+    assert contact_changes(before, {(0, 1), (2, 5), (3, 4), (0, 4)}) == (2, 1)
+    share, force = strong_network(np.array([1.0, 1.0, 1.0, 5.0, 0.0]))
+    assert share == pytest.approx(0.25) and force == pytest.approx(5.0 / 8.0)
+    assert np.isnan(strong_network(np.zeros(3))[0])
+
+
 def test_grid_cells_without_building(examples_dir, tmp_path):
     config = file_config(examples_dir, write_csv(tmp_path / "g.csv", two_grains()))
     assert Packing.grid_cells(config) == Packing(config).grid.size  # file grains: exact
@@ -162,6 +174,10 @@ def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
     time_s, n_grains, frame = frames[-1]
     assert n_grains == 12 and frame.n_bodies == 16 and frame.n_contacts >= 12
     assert time_s == pytest.approx(43200.0)
+    series = RunFolder(tmp_path / "p").read_series()
+    assert np.all(series["contacts_made"] >= 0) and np.all(series["contacts_lost"] >= 0)
+    assert np.all(series["max_grain_rotation_rad"] >= 0)
+    assert np.all((series["strong_force_share"] > 0.5) & (series["strong_force_share"] <= 1))
     s = result.summary
     assert s["status"] == "completed" and s["last_dem_status"] == "CONVERGED"
     assert 0 < s["final_axial_strain"] < 0.05

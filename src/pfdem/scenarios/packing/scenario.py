@@ -50,6 +50,7 @@ from pfdem.scenarios.packing.phase_maps import (
     polygon_box,
     raster_grain,
 )
+from pfdem.scenarios.packing.rearrangement import contact_changes, pair_array, strong_network
 
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
@@ -135,6 +136,7 @@ class Packing(Scenario):
         self.dem_status = ""
         self.dem_iterations = 0
         self.dem_frame: DEMFrame | None = None
+        self.contact_pairs: NDArray[np.int64] | None = None
 
     @classmethod
     def grid_cells(cls, config: Config) -> int:
@@ -275,12 +277,16 @@ class Packing(Scenario):
         chem = self.config.chemistry
         a_s = np.ones(self.grid.shape)
         zones = np.zeros(self.grid.shape, dtype=bool)
-        pressures, widths, n_gg, n_gw = [], [], 0, 0
+        pressures, widths, n_gg, n_gw, grain_forces = [], [], 0, 0, []
+        current: set[tuple[int, int]] = set()
         for (i, j), group in pairs.items():
             grain, other = (i, j) if i < self.n_grains else (j, i)
             if grain >= self.n_grains:
                 continue  # wall-wall
+            current.add((i, j))
             force = float(sum(c.normal_force for c in group))
+            if other < self.n_grains:
+                grain_forces.append(force)
             normal = max(group, key=lambda c: c.normal_force).normal
             zone, window = self._zone(grain, other)
             width = contact_width(zone, normal, dx)
@@ -311,6 +317,10 @@ class Packing(Scenario):
             model.eta, zones, film, s.pore_diffusivity_factor * film, walls, s.contact_criterion
         )
         model.set_diffusivity(self.scaling.diffusivity_to_internal(kappa))
+        made, lost = contact_changes(self.contact_pairs, current)
+        self.contact_pairs = pair_array(current)
+        strong_share, strong_force = strong_network(np.array(grain_forces))
+        moves = [system.displacement(j) for j in range(self.n_grains)]
         p = np.array(pressures) if pressures else np.full(1, np.nan)
         wd = np.array(widths) if widths else np.full(1, np.nan)
         self.contact = {
@@ -325,6 +335,12 @@ class Packing(Scenario):
             "mean_contact_width_m": float(np.mean(wd)),
             "p50_contact_width_m": float(np.percentile(wd, 50)),
             "dem_iterations": float(self.dem_iterations),
+            "contacts_made": float(made),
+            "contacts_lost": float(lost),
+            "max_grain_move_m": max(float(np.hypot(*m.translation)) for m in moves),
+            "max_grain_rotation_rad": max(abs(m.rotation) for m in moves),
+            "strong_contact_fraction": strong_share,
+            "strong_force_share": strong_force,
         }
         self.couplings += 1
 
@@ -427,6 +443,8 @@ class Packing(Scenario):
         if self.dem_frame is not None:
             for key, value in self.dem_frame.to_arrays().items():
                 state[f"packing.dem.{key}"] = value.copy()
+        if self.contact_pairs is not None:
+            state["packing.contact_pairs"] = self.contact_pairs.copy()
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
@@ -438,4 +456,6 @@ class Packing(Scenario):
         prefix = "packing.dem."
         frame = {k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)}
         self.dem_frame = DEMFrame.from_arrays(frame) if frame else None
+        pairs = state.get("packing.contact_pairs")
+        self.contact_pairs = None if pairs is None else np.asarray(pairs, np.int64).reshape(-1, 2)
         self.masks = self._wall_masks()
