@@ -184,6 +184,10 @@ def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
     assert s["final_porosity"] < s["initial_porosity"]
     assert s["mass_balance_relative_error"] < 1e-9
     assert s["max_remap_drift_relative"] < 1e-3
+    assert s["contacts_made_total"] >= 0 and s["rearrangement_couplings"] >= 0
+    assert 0.5 < s["mean_strong_force_share"] <= 1.0
+    assert s["mean_p90_over_p10"] >= 1.0
+    assert 0 < s["largest_strain_step_share"] <= 1.0
 
 
 def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monkeypatch):

@@ -16,7 +16,7 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["contact_changes", "pair_array", "strong_network"]
+__all__ = ["contact_changes", "pair_array", "series_measures", "strong_network"]
 
 Pair = tuple[int, int]
 
@@ -42,3 +42,35 @@ def strong_network(normal_forces_n: NDArray[np.float64]) -> tuple[float, float]:
         return float("nan"), float("nan")
     strong = f > f.mean()
     return float(strong.mean()), float(f[strong].sum() / f.sum())
+
+
+def series_measures(series: dict[str, NDArray[np.float64]]) -> dict[str, float]:
+    """Run totals of the measures above from a packing's series (columns of series.csv).
+
+    ``rearrangement_couplings``: rows where a contact was made or lost; ``contacts_made_total``
+    and ``contacts_lost_total``; ``largest_strain_step_share``: the largest axial-strain
+    increment between two rows as a share of the final strain; ``mean_p90_over_p10``: the
+    contact-pressure spread (90 % over 10 % quantile) averaged over the rows;
+    ``mean_strong_force_share``. Rows with the same coupling repeat its values: the totals
+    count each coupling once (a change of ``dem_iterations`` or of the contact columns marks a
+    new one).
+    """
+    made = np.asarray(series["contacts_made"], dtype=float)
+    lost = np.asarray(series["contacts_lost"], dtype=float)
+    keys = np.column_stack([series[k] for k in ("dem_iterations", "contacts_made",
+                                                "contacts_lost", "max_grain_move_m")])  # fmt: skip
+    new = np.ones(len(made), dtype=bool)
+    new[1:] = np.any(keys[1:] != keys[:-1], axis=1)
+    eps = np.asarray(series["axial_strain"], dtype=float)
+    steps = np.diff(eps)
+    spread = np.asarray(series["p90_pressure_pa"]) / np.asarray(series["p10_pressure_pa"])
+    return {
+        "rearrangement_couplings": float(np.sum(new & ((made + lost) > 0))),
+        "contacts_made_total": float(made[new].sum()),
+        "contacts_lost_total": float(lost[new].sum()),
+        "largest_strain_step_share": float(steps.max() / eps[-1])
+        if steps.size and eps[-1] > 0
+        else float("nan"),
+        "mean_p90_over_p10": float(np.nanmean(spread)),
+        "mean_strong_force_share": float(np.nanmean(series["strong_force_share"])),
+    }

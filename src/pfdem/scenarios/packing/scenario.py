@@ -50,7 +50,12 @@ from pfdem.scenarios.packing.phase_maps import (
     polygon_box,
     raster_grain,
 )
-from pfdem.scenarios.packing.rearrangement import contact_changes, pair_array, strong_network
+from pfdem.scenarios.packing.rearrangement import (
+    contact_changes,
+    pair_array,
+    series_measures,
+    strong_network,
+)
 
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
@@ -406,6 +411,8 @@ class Packing(Scenario):
             "last_dem_status": self.dem_status,
             "k_n_n_per_m3": self.law.k_n,
         }
+        if "contacts_made" in series[0]:
+            out.update(series_measures({k: np.array([r[k] for r in series]) for k in series[0]}))
         if keep.sum() >= 4:
             fit = fit_spiers(t[keep], eps[keep])
             out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r,
