@@ -124,6 +124,23 @@ def test_colouring_keeps_touching_boxes_apart_and_recolours_on_contact():
     assert eta.sum() == pytest.approx(total)
 
 
+def test_grains_about_to_meet_are_recoloured_before_they_move():
+    # grains 0 and 1 share order parameter 0, boxes apart; grain 1 is about to move next to 0:
+    # it must change order parameter first, with its own η only (grain 0 untouched)
+    eta = np.zeros((3, 60, 12))
+    eta[0, 2:10, 2:10] = 1.0
+    eta[0, 30:38, 2:10] = 1.0
+    g = GrainBoxes(np.array([0, 0]), np.array([[0, 12, 0, 12], [28, 40, 0, 12]]), 2)
+    grain0 = eta[0, 0:12].copy()
+    new_boxes = np.array([[0, 12, 0, 12], [10, 22, 0, 12]])
+    assert g.prepare_moves(eta, new_boxes) == 1
+    assert g.colour[0] != g.colour[1]
+    np.testing.assert_array_equal(eta[g.colour[0], 0:12], grain0)
+    g.move(eta, 1, np.array([-18.0, 0.0]), 0.0, np.array([34.0, 6.0]), new_boxes[1])
+    assert eta[g.colour[1], 12:20, 2:10].sum() == pytest.approx(64.0)
+    assert eta.max() <= 1.0 + 1e-12 and eta.sum() == pytest.approx(128.0)
+
+
 def test_first_coupling_maps(examples_dir):
     scenario = Packing(load_config(examples_dir / "packing.toml", QUIET))
     scenario.couple()

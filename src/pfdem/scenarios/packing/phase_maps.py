@@ -130,12 +130,42 @@ class GrainBoxes:
         region += moved
         self.box[j] = new_box
 
+    def prepare_moves(self, eta: FloatArray, new_boxes: IntArray) -> int:
+        """Recolour, before the moves, every grain whose footprint (the union of its old and
+        new box, where :meth:`move` resamples it) would touch the footprint of a grain of its
+        own order parameter. The old boxes of one order parameter are apart, so the η moved
+        to the free order parameter is the grain's own; afterwards every move resamples a
+        region that holds its grain only. Returns the number of grains recoloured.
+        """
+        old = self.box
+        foot = np.column_stack([np.minimum(old[:, 0], new_boxes[:, 0]),
+                                np.maximum(old[:, 1], new_boxes[:, 1]),
+                                np.minimum(old[:, 2], new_boxes[:, 2]),
+                                np.maximum(old[:, 3], new_boxes[:, 3])])  # fmt: skip
+        moved = 0
+        for j in range(old.shape[0]):
+            near = _touching_boxes(foot, j, 1)
+            if not np.any(self.colour[near] == self.colour[j]):
+                continue
+            used = set(self.colour[_touching_boxes(foot, j, self.separation)].tolist())
+            self._recolour(eta, j, used)
+            moved += 1
+        return moved
+
+    def _recolour(self, eta: FloatArray, j: int, used: set[int]) -> None:
+        free = [k for k in range(eta.shape[0]) if k not in used]
+        if not free:
+            raise RuntimeError(
+                f"grain {j} has neighbours in all {eta.shape[0]} order parameters; raise "
+                "packing.order_parameters"
+            )
+        i0, i1, j0, j1 = self.box[j]
+        eta[free[0], i0:i1, j0:j1] += eta[self.colour[j], i0:i1, j0:j1]
+        eta[self.colour[j], i0:i1, j0:j1] = 0.0
+        self.colour[j] = free[0]
+
     def _touching(self, j: int, gap: int) -> NDArray[np.bool_]:
-        b, a = self.box, self.box[j]
-        out = (b[:, 0] < a[1] + gap) & (a[0] < b[:, 1] + gap)
-        out &= (b[:, 2] < a[3] + gap) & (a[2] < b[:, 3] + gap)
-        out[j] = False
-        return np.asarray(out)
+        return _touching_boxes(self.box, j, gap)
 
     def separate(self, eta: FloatArray) -> int:
         """Give a free order parameter to every grain whose box touches one of its own colour.
@@ -153,16 +183,15 @@ class GrainBoxes:
             near = self._touching(j, 1)
             if not np.any(self.colour[near] == self.colour[j]):
                 continue
-            used = set(self.colour[self._touching(j, self.separation)].tolist())
-            free = [k for k in range(eta.shape[0]) if k not in used]
-            if not free:
-                raise RuntimeError(
-                    f"grain {j} has neighbours in all {eta.shape[0]} order parameters; raise "
-                    "packing.order_parameters"
-                )
-            i0, i1, j0, j1 = self.box[j]
-            eta[free[0], i0:i1, j0:j1] += eta[self.colour[j], i0:i1, j0:j1]
-            eta[self.colour[j], i0:i1, j0:j1] = 0.0
-            self.colour[j] = free[0]
+            self._recolour(eta, j, set(self.colour[self._touching(j, self.separation)].tolist()))
             moved += 1
         return moved
+
+
+def _touching_boxes(boxes: IntArray, j: int, gap: int) -> NDArray[np.bool_]:
+    """Boxes that come within ``gap`` cells of box j (j itself excluded)."""
+    b, a = boxes, boxes[j]
+    out = (b[:, 0] < a[1] + gap) & (a[0] < b[:, 1] + gap)
+    out &= (b[:, 2] < a[3] + gap) & (a[2] < b[:, 3] + gap)
+    out[j] = False
+    return np.asarray(out)

@@ -263,11 +263,13 @@ class Packing(Scenario):
         system = self.dem_equilibrium(self.grain_polygons_m())
         self.dem_frame = DEMFrame.from_system(system)
         before = float(model.eta.sum())
+        boxes = np.array([polygon_box(system.polygon(j).vertices / dx, self.grid.shape, self.pad)
+                          for j in range(self.n_grains)], dtype=np.int64)  # fmt: skip
+        self.recoloured += self.boxes.prepare_moves(model.eta, boxes)
         for j in range(self.n_grains):
             move = system.displacement(j)
             centre = system.arrays.initial_position[j] / dx
-            box = polygon_box(system.polygon(j).vertices / dx, self.grid.shape, self.pad)
-            self.boxes.move(model.eta, j, move.translation / dx, move.rotation, centre, box)
+            self.boxes.move(model.eta, j, move.translation / dx, move.rotation, centre, boxes[j])
         self.recoloured += self.boxes.separate(model.eta)
         change = model.params.beta * (before - float(model.eta.sum()))
         self.remap_mass += change
