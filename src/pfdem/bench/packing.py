@@ -20,26 +20,32 @@ from __future__ import annotations
 import math
 import resource
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["packing_benchmark"]
+__all__ = ["packing_benchmark", "packing_iteration"]
 
 MAX_GROWTH_EXPONENT = 1.2
 MEMORY_LIMIT_BYTES = 4 * 2**30
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "packing.toml"
 
 
-def _iteration(n_grains: int, n_steps: int) -> dict[str, float]:
+def packing_iteration(
+    n_grains: int, n_steps: int, overrides: Sequence[str] = ()
+) -> dict[str, float]:
+    """One coupling iteration of ``examples/packing.toml`` at ``n_grains`` (module doc), with
+    config ``overrides`` (e.g. ``["packing.cell_size_m=1.5625e-6"]`` for a finer grid)."""
     from pfdem.config import load_config
     from pfdem.scenarios.packing.scenario import Packing
 
     config = load_config(
         EXAMPLE,
-        [f"packing.n_grains={n_grains}", "output.figures=false", "output.progress=false"],
-    )
+        [f"packing.n_grains={n_grains}", "output.figures=false", "output.progress=false",
+         *overrides],
+    )  # fmt: skip
     scenario = Packing(config)
     scenario.couple()
     t0 = time.perf_counter()
@@ -71,8 +77,8 @@ def _iteration(n_grains: int, n_steps: int) -> dict[str, float]:
 def packing_benchmark(quick: bool = False) -> dict[str, Any]:
     """Seconds per coupling iteration at 10, 50, 200 grains (10, 20, 40 when ``quick``)."""
     counts = [10, 20, 40] if quick else [10, 50, 200]
-    _iteration(counts[0], 1)  # warm-up: JIT compilation of the kernels is not an iteration
-    rows = [_iteration(n, 5 if quick else 10) for n in counts]
+    packing_iteration(counts[0], 1)  # warm-up: JIT compilation of the kernels is not an iteration
+    rows = [packing_iteration(n, 5 if quick else 10) for n in counts]
     cost = [r["iteration_s"] for r in rows]
     slope = float(np.polyfit(np.log(counts), np.log(cost), 1)[0])
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # kB on Linux
