@@ -144,7 +144,7 @@ HAND_WRITTEN: list[Case] = [
     config_text(
         "[run]\nscenario = 'nope'\nend_time_s = 1.0\n",
         "run.scenario = 'nope'",
-        "valid: grain_on_plate, indentation, packing, planar_front",
+        "valid: grain_on_plate, indentation, planar_front",
         name="unknown-scenario",
     ),
     config_text(
