@@ -11,6 +11,7 @@ import pfdem
 from conftest import crash_and_resume
 from pfdem.config import ConfigError, load_config
 from pfdem.dem import regular_polygon
+from pfdem.io.run_folder import RunFolder
 from pfdem.scenarios.packing.phase_maps import GrainBoxes, colour_grains
 from pfdem.scenarios.packing.scenario import Packing
 
@@ -123,6 +124,23 @@ def test_colouring_keeps_touching_boxes_apart_and_recolours_on_contact():
     assert eta.sum() == pytest.approx(total)
 
 
+def test_grains_about_to_meet_are_recoloured_before_they_move():
+    # grains 0 and 1 share order parameter 0, boxes apart; grain 1 is about to move next to 0:
+    # it must change order parameter first, with its own η only (grain 0 untouched)
+    eta = np.zeros((3, 60, 12))
+    eta[0, 2:10, 2:10] = 1.0
+    eta[0, 30:38, 2:10] = 1.0
+    g = GrainBoxes(np.array([0, 0]), np.array([[0, 12, 0, 12], [28, 40, 0, 12]]), 2)
+    grain0 = eta[0, 0:12].copy()
+    new_boxes = np.array([[0, 12, 0, 12], [10, 22, 0, 12]])
+    assert g.prepare_moves(eta, new_boxes) == 1
+    assert g.colour[0] != g.colour[1]
+    np.testing.assert_array_equal(eta[g.colour[0], 0:12], grain0)
+    g.move(eta, 1, np.array([-18.0, 0.0]), 0.0, np.array([34.0, 6.0]), new_boxes[1])
+    assert eta[g.colour[1], 12:20, 2:10].sum() == pytest.approx(64.0)
+    assert eta.max() <= 1.0 + 1e-12 and eta.sum() == pytest.approx(128.0)
+
+
 def test_first_coupling_maps(examples_dir):
     scenario = Packing(load_config(examples_dir / "packing.toml", QUIET))
     scenario.couple()
@@ -145,14 +163,48 @@ def test_first_coupling_maps(examples_dir):
     assert c["mean_pressure_pa"] > 0.5 * scenario.s.stress_pa
 
 
+def test_rearrangement_measures():
+    from pfdem.scenarios.packing.rearrangement import contact_changes, pair_array, strong_network
+
+    before = pair_array({(0, 1), (1, 2), (2, 5)})
+    assert contact_changes(None, {(0, 1)}) == (0, 0)
+    assert contact_changes(before, {(0, 1), (2, 5), (3, 4), (0, 4)}) == (2, 1)
+    share, force = strong_network(np.array([1.0, 1.0, 1.0, 5.0, 0.0]))
+    assert share == pytest.approx(0.25) and force == pytest.approx(5.0 / 8.0)
+    assert np.isnan(strong_network(np.zeros(3))[0])
+
+
+def test_grid_cells_without_building(examples_dir, tmp_path):
+    config = file_config(examples_dir, write_csv(tmp_path / "g.csv", two_grains()))
+    assert Packing.grid_cells(config) == Packing(config).grid.size  # file grains: exact
+    generated = load_config(examples_dir / "packing.toml", QUIET)
+    estimate, actual = Packing.grid_cells(generated), Packing(generated).grid.size
+    assert actual <= estimate <= 1.3 * actual  # packed height from the porosity bound
+
+
 def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
+    from pfdem.scenarios.packing.dem_series import read_dem_frames
+
     result = pfdem.run(examples_dir / "packing.toml", tmp_path / "p", SHORT)
+    frames = read_dem_frames(tmp_path / "p")
+    assert len(frames) >= 2  # the DEM state of every snapshot, for the network and the VTK
+    time_s, n_grains, frame = frames[-1]
+    assert n_grains == 12 and frame.n_bodies == 16 and frame.n_contacts >= 12
+    assert time_s == pytest.approx(43200.0)
+    series = RunFolder(tmp_path / "p").read_series()
+    assert np.all(series["contacts_made"] >= 0) and np.all(series["contacts_lost"] >= 0)
+    assert np.all(series["max_grain_rotation_rad"] >= 0)
+    assert np.all((series["strong_force_share"] > 0.5) & (series["strong_force_share"] <= 1))
     s = result.summary
     assert s["status"] == "completed" and s["last_dem_status"] == "CONVERGED"
     assert 0 < s["final_axial_strain"] < 0.05
     assert s["final_porosity"] < s["initial_porosity"]
     assert s["mass_balance_relative_error"] < 1e-9
     assert s["max_remap_drift_relative"] < 1e-3
+    assert s["contacts_made_total"] >= 0 and s["rearrangement_couplings"] >= 0
+    assert 0.5 < s["mean_strong_force_share"] <= 1.0
+    assert s["mean_p90_over_p10"] >= 1.0
+    assert 0 < s["largest_strain_step_share"] <= 1.0
 
 
 def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monkeypatch):
@@ -165,6 +217,24 @@ def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monk
         crash_step=20,
     )
     assert resumed.summary["final_axial_strain"] == reference.summary["final_axial_strain"]
+
+
+def test_dem_vtk_series_at_the_snapshot_times(examples_dir, tmp_path):
+    from xml.etree import ElementTree
+
+    out = tmp_path / "v"
+    overrides = [*SHORT, "run.end_time_s=17280", "output.snapshot_interval_s=8640",
+                 "output.vtk=true", "output.figures=true"]  # fmt: skip
+    pfdem.run(examples_dir / "packing.toml", out, overrides)
+    for kind in ("bodies", "contacts"):
+        entries = list(ElementTree.parse(out / "fields" / f"dem_{kind}.pvd").iter("DataSet"))
+        times = [float(e.get("timestep", "nan")) for e in entries]
+        assert times[0] == 0.0 and times[-1] == pytest.approx(17280.0) and len(times) == 3
+        for e in entries:
+            assert (out / "fields" / str(e.get("file"))).is_file()
+    text = (out / "fields" / "dem_0002_bodies.vtu").read_text(errors="replace")
+    assert 'NumberOfCells="16"' in text  # 12 grains and 4 walls
+    assert (out / "figures" / "movie.gif").is_file()
 
 
 def test_dem_that_does_not_converge_stops_the_run_with_its_checkpoint(

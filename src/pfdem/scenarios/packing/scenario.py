@@ -34,13 +34,14 @@ from pfdem.config import Config, ConfigError
 from pfdem.coupling.dem_to_pf import contact_pressure, contact_width
 from pfdem.coupling.diffusivity_map import connected_map
 from pfdem.coupling.pf_to_dem import grain_polygon
-from pfdem.dem import Polygon
+from pfdem.dem import DEMFrame, Polygon
 from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
+from pfdem.scenarios.packing.box import grain_pad, grid_shape, wall_cells
 from pfdem.scenarios.packing.config import PackingSection
 from pfdem.scenarios.packing.grains import contact_law, load_grains
 from pfdem.scenarios.packing.phase_maps import (
@@ -49,9 +50,17 @@ from pfdem.scenarios.packing.phase_maps import (
     polygon_box,
     raster_grain,
 )
+from pfdem.scenarios.packing.rearrangement import (
+    contact_changes,
+    pair_array,
+    series_measures,
+    strong_network,
+)
 
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
+#: porosity (pore area / box area below the piston) above which no packed sample is expected
+PACKED_POROSITY_BOUND = 0.45
 #: gap (cells) kept between the boxes of two grains of one order parameter
 COLOUR_GAP_CELLS = 2
 
@@ -89,13 +98,12 @@ class Packing(Scenario):
         self.n_grains = len(grains)
         self.mean_radius_m = float(np.mean([math.sqrt(g.area / math.pi) for g in grains]))
         self.law = contact_law(s, self.mean_radius_m)
-        self.wall_cells = nw = math.ceil(2 * w) + 2
-        self.pad = math.ceil(w) + 3
+        self.wall_cells = nw = wall_cells(w)
+        self.pad = grain_pad(w)
         self.inner_cells = math.ceil(width / dx - 1e-9)
         self.width_m = self.inner_cells * dx
         top = max(float(g.vertices[:, 1].max()) for g in grains)
-        nx = 2 * nw + self.inner_cells
-        ny = nw + math.ceil(top / dx) + self.pad + nw
+        nx, ny = grid_shape(w, dx, width, top)
         self.grid = Grid((nx, ny), 1.0, "cartesian")
         self.offset_m = np.array([nw * dx, nw * dx])
         self.piston_y_m = nw * dx + top
@@ -132,6 +140,40 @@ class Packing(Scenario):
         self.contact: dict[str, float] = {}
         self.dem_status = ""
         self.dem_iterations = 0
+        self.dem_frame: DEMFrame | None = None
+        self.contact_pairs: NDArray[np.int64] | None = None
+
+    @classmethod
+    def grid_cells(cls, config: Config) -> int:
+        """Cells of the grid, without packing or allocating (for the memory preflight).
+
+        File grains: exact (their highest vertex). Generated grains: their packed height is
+        taken as ∫ grains / (W (1 - φ_b)) with the porosity bound φ_b =
+        :data:`PACKED_POROSITY_BOUND` (capped by the height of their initial grid,
+        :func:`pfdem.dem.generator.irregular_grains`, no DEM): an estimate from above for
+        packings under stress (measured porosities 0.25-0.33).
+        """
+        s: PackingSection = config.scenario  # type: ignore[assignment]
+        w = config.phase_field.interface_width_cells
+        if s.source == "file":
+            from pfdem.scenarios.packing.grains import read_grains_file
+
+            grains = read_grains_file(s.grains_file)
+            width = s.box_width_m
+            top = max(float(g.vertices[:, 1].max()) for g in grains) if grains else 0.0
+        else:
+            from pfdem.dem import PackingSpec
+            from pfdem.dem.generator import irregular_grains
+
+            spec = PackingSpec(
+                n_grains=s.n_grains, mean_radius_m=s.mean_radius_m, radius_cv=s.radius_cv,
+                irregularity=s.irregularity, n_vertices=s.n_vertices, seed=s.seed,
+            )  # fmt: skip
+            grains, width, grid_top = irregular_grains(spec)
+            area = sum(g.area for g in grains)
+            top = min(grid_top, area / (width * (1.0 - PACKED_POROSITY_BOUND)))
+        nx, ny = grid_shape(w, s.cell_size_m, width, top)
+        return nx * ny
 
     # -- geometry -----------------------------------------------------------------------------
     def _wall_masks(self) -> dict[str, BoolArray]:
@@ -219,12 +261,15 @@ class Packing(Scenario):
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
         system = self.dem_equilibrium(self.grain_polygons_m())
+        self.dem_frame = DEMFrame.from_system(system)
         before = float(model.eta.sum())
+        boxes = np.array([polygon_box(system.polygon(j).vertices / dx, self.grid.shape, self.pad)
+                          for j in range(self.n_grains)], dtype=np.int64)  # fmt: skip
+        self.recoloured += self.boxes.prepare_moves(model.eta, boxes)
         for j in range(self.n_grains):
             move = system.displacement(j)
             centre = system.arrays.initial_position[j] / dx
-            box = polygon_box(system.polygon(j).vertices / dx, self.grid.shape, self.pad)
-            self.boxes.move(model.eta, j, move.translation / dx, move.rotation, centre, box)
+            self.boxes.move(model.eta, j, move.translation / dx, move.rotation, centre, boxes[j])
         self.recoloured += self.boxes.separate(model.eta)
         change = model.params.beta * (before - float(model.eta.sum()))
         self.remap_mass += change
@@ -239,12 +284,16 @@ class Packing(Scenario):
         chem = self.config.chemistry
         a_s = np.ones(self.grid.shape)
         zones = np.zeros(self.grid.shape, dtype=bool)
-        pressures, widths, n_gg, n_gw = [], [], 0, 0
+        pressures, widths, n_gg, n_gw, grain_forces = [], [], 0, 0, []
+        current: set[tuple[int, int]] = set()
         for (i, j), group in pairs.items():
             grain, other = (i, j) if i < self.n_grains else (j, i)
             if grain >= self.n_grains:
                 continue  # wall-wall
+            current.add((i, j))
             force = float(sum(c.normal_force for c in group))
+            if other < self.n_grains:
+                grain_forces.append(force)
             normal = max(group, key=lambda c: c.normal_force).normal
             zone, window = self._zone(grain, other)
             width = contact_width(zone, normal, dx)
@@ -275,6 +324,10 @@ class Packing(Scenario):
             model.eta, zones, film, s.pore_diffusivity_factor * film, walls, s.contact_criterion
         )
         model.set_diffusivity(self.scaling.diffusivity_to_internal(kappa))
+        made, lost = contact_changes(self.contact_pairs, current)
+        self.contact_pairs = pair_array(current)
+        strong_share, strong_force = strong_network(np.array(grain_forces))
+        moves = [system.displacement(j) for j in range(self.n_grains)]
         p = np.array(pressures) if pressures else np.full(1, np.nan)
         wd = np.array(widths) if widths else np.full(1, np.nan)
         self.contact = {
@@ -289,6 +342,12 @@ class Packing(Scenario):
             "mean_contact_width_m": float(np.mean(wd)),
             "p50_contact_width_m": float(np.percentile(wd, 50)),
             "dem_iterations": float(self.dem_iterations),
+            "contacts_made": float(made),
+            "contacts_lost": float(lost),
+            "max_grain_move_m": max(float(np.hypot(*m.translation)) for m in moves),
+            "max_grain_rotation_rad": max(abs(m.rotation) for m in moves),
+            "strong_contact_fraction": strong_share,
+            "strong_force_share": strong_force,
         }
         self.couplings += 1
 
@@ -354,6 +413,8 @@ class Packing(Scenario):
             "last_dem_status": self.dem_status,
             "k_n_n_per_m3": self.law.k_n,
         }
+        if "contacts_made" in series[0]:
+            out.update(series_measures({k: np.array([r[k] for r in series]) for k in series[0]}))
         if keep.sum() >= 4:
             fit = fit_spiers(t[keep], eps[keep])
             out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r,
@@ -370,6 +431,17 @@ class Packing(Scenario):
             "walls": FieldSpec(walls.astype(float), dims, "1", "walls, floor and piston"),
         }
 
+    def snapshot_attrs(self) -> Mapping[str, Any]:
+        """The base attributes and the DEM state of the last coupling as ``dem_*`` arrays
+        (:meth:`DEMFrame.to_arrays`; bodies are the grains, then floor, left, right, piston)."""
+        attrs = dict(super().snapshot_attrs())
+        if self.dem_frame is not None:
+            attrs["dem_grains"] = self.n_grains
+            for key, value in self.dem_frame.to_arrays().items():
+                if value.size:  # netCDF takes no empty attribute
+                    attrs[f"dem_{key}"] = value
+        return attrs
+
     # -- checkpoints --------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
@@ -377,6 +449,11 @@ class Packing(Scenario):
         state["packing.colour"] = self.boxes.colour.copy()
         state["packing.contact"] = dict(self.contact)
         state["packing.dem_status"] = self.dem_status
+        if self.dem_frame is not None:
+            for key, value in self.dem_frame.to_arrays().items():
+                state[f"packing.dem.{key}"] = value.copy()
+        if self.contact_pairs is not None:
+            state["packing.contact_pairs"] = self.contact_pairs.copy()
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
@@ -385,4 +462,9 @@ class Packing(Scenario):
         self.boxes.colour = np.array(state["packing.colour"], dtype=np.int64)
         self.contact = {k: float(v) for k, v in state["packing.contact"].items()}
         self.dem_status = str(state["packing.dem_status"])
+        prefix = "packing.dem."
+        frame = {k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)}
+        self.dem_frame = DEMFrame.from_arrays(frame) if frame else None
+        pairs = state.get("packing.contact_pairs")
+        self.contact_pairs = None if pairs is None else np.asarray(pairs, np.int64).reshape(-1, 2)
         self.masks = self._wall_masks()
