@@ -107,6 +107,9 @@ def _add_bench_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quick", action="store_true", help="small sizes (seconds)")
     p.add_argument("--only", action="append", default=None, metavar="NAME", help="run only NAME")
+    p.add_argument(
+        "--peers", action="store_true", help="pfdem against FiPy and py-pde (pfdem[peers])"
+    )
     p.set_defaults(func=_bench_main)
 
 
@@ -115,7 +118,8 @@ def _bench_main(args: argparse.Namespace) -> int:
 
     from pfdem.bench import all_passed, run_benchmarks, summary_line
 
-    results = run_benchmarks(args.only, quick=args.quick)
+    only = [*(args.only or []), "peers"] if args.peers else args.only
+    results = run_benchmarks(only, quick=args.quick)
     if args.json:
         print(json.dumps(results, indent=2, sort_keys=True))
     else:

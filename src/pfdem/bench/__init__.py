@@ -22,10 +22,15 @@ _BENCHMARKS: dict[str, str] = {
     "dem_step": "pfdem.bench.dem:dem_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
+    "peers": "pfdem.bench.peers:peers_benchmark",
 }
 
 SLOW = frozenset({"section2_reproduction"})
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
+
+OPT_IN = SLOW | {"peers"}
+"""Not in the default run: the slow ones and ``peers`` (``pfdem bench --peers``, needs the
+``pfdem[peers]`` extra for FiPy and py-pde; a missing peer is reported as skipped)."""
 
 
 def summary_line(name: str, result: dict[str, Any]) -> str:
@@ -49,7 +54,7 @@ def all_passed(results: dict[str, Any]) -> bool:
 
 
 def benchmark_names(include_slow: bool = False) -> list[str]:
-    return [n for n in _BENCHMARKS if include_slow or n not in SLOW]
+    return [n for n in _BENCHMARKS if include_slow or n not in OPT_IN]
 
 
 def _load(name: str) -> Callable[..., dict[str, Any]]:

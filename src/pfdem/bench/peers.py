@@ -1,0 +1,244 @@
+"""``pfdem bench --peers``: pfdem timed side by side with FiPy and py-pde (extra ``pfdem[peers]``).
+
+Three comparisons, each reported as ratios ``t_peer / t_pfdem`` (above 1: pfdem faster):
+
+1. ``peer_bm7`` — PFHub BM7a (:mod:`pfdem.verification.pfhub_bm7`) to t = 8 at three
+   resolutions, the L2 error of every code stated beside its time (same grid and step:
+   the time to reach the same error).
+2. ``peer_stiff_diffusion`` — 100 implicit steps (Δt = 1) on the stiff packing map
+   (:func:`pfdem.bench.phasefield.packing_map`: κ_c = 0 in grains, 1 in the film, 100 in
+   the pore) at 256², 512², 1024²; the max difference of the solutions is stated first.
+3. ``peer_coupled`` — the coupled Allen-Cahn + solute equations of the indentation test on
+   its default grid (plane geometry, maps frozen: see :mod:`pfdem.bench.peer_models`),
+   the front rate of every code stated against pfdem's.
+
+Repeat rule: the two codes run alternately (pfdem, peer, peer, pfdem, ...), each pair gives
+one ratio; after ``MIN_PAIRS`` pairs the comparison stops when the last three ratios lie
+within ``SPREAD_TARGET`` of their median ((max - min)/median), else at ``MAX_PAIRS`` or once
+``TIME_BUDGET_S`` has been spent; the median ratio and that spread are reported, with
+``stable`` telling which rule stopped it. A peer that is not installed is ``skipped``.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import math
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+PEERS = {"fipy": "fipy", "py-pde": "pde"}
+"""Peer name → the module it is imported as."""
+
+MIN_PAIRS = 3
+MAX_PAIRS = 6
+SPREAD_TARGET = 0.15
+TIME_BUDGET_S = 45.0
+"""Per comparison: no new pair starts once this much time has been spent (after 2 pairs)."""
+
+
+def import_peer(name: str) -> Any | None:
+    """The peer's module, or None when it is not installed."""
+    try:
+        return importlib.import_module(PEERS[name])
+    except ImportError:
+        return None
+
+
+def _timed(fn: Callable[[], Any]) -> tuple[float, Any]:
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
+
+
+def alternate_ratio(
+    ours: Callable[[], Any],
+    peer: Callable[[], Any],
+    min_pairs: int = MIN_PAIRS,
+    max_pairs: int = MAX_PAIRS,
+    budget_s: float = TIME_BUDGET_S,
+) -> dict[str, Any]:
+    """Time ``ours`` and ``peer`` alternately until the ratio ``t_peer/t_ours`` is stable.
+
+    Pairs alternate their order (AB, BA, ...) so a drift of the machine's load cancels.
+    Returns the median ratio, the spread of the last three ((max - min)/median), the pairs,
+    both best times [s] and whether the spread rule (not the count or budget) stopped it.
+    """
+    ratios: list[float] = []
+    t_ours: list[float] = []
+    t_peer: list[float] = []
+    start = time.perf_counter()
+    stable = False
+    for k in range(max_pairs):
+        if k % 2 == 0:
+            a, _ = _timed(ours)
+            b, _ = _timed(peer)
+        else:
+            b, _ = _timed(peer)
+            a, _ = _timed(ours)
+        t_ours.append(a)
+        t_peer.append(b)
+        ratios.append(b / a)
+        last = ratios[-3:]
+        spread = (max(last) - min(last)) / float(np.median(last))
+        if len(ratios) >= min_pairs and spread <= SPREAD_TARGET:
+            stable = True
+            break
+        if len(ratios) >= 2 and time.perf_counter() - start > budget_s:
+            break
+    last = ratios[-3:]
+    return {
+        "ratio": float(np.median(ratios)),
+        "spread": (max(last) - min(last)) / float(np.median(last)),
+        "pairs": len(ratios),
+        "ratios": ratios,
+        "stable": stable,
+        "pfdem_best_s": min(t_ours),
+        "peer_best_s": min(t_peer),
+    }
+
+
+def _skipped(name: str) -> dict[str, Any]:
+    return {"skipped": f"{name} is not installed (pip install 'pfdem[peers]')"}
+
+
+def bm7_comparison(quick: bool = False) -> dict[str, Any]:
+    """PFHub BM7a at three resolutions: L2 errors and ``t_peer/t_pfdem`` per peer."""
+    from pfdem.bench import peer_models as pm
+    from pfdem.verification.pfhub_bm7 import l2_error
+
+    resolutions = [16, 24, 32] if quick else [64, 96, 128]
+    end_time = 0.5 if quick else 8.0
+    out: dict[str, Any] = {"resolutions": resolutions, "end_time": end_time}
+    for name, runner in (("py-pde", pm.bm7_pypde), ("fipy", pm.bm7_fipy)):
+        module = import_peer(name)
+        if module is None:
+            out[name] = _skipped(name)
+            continue
+        rows = []
+        for nx in resolutions:
+            ours_error = l2_error(nx, end_time)
+            peer_run = runner(module, nx, end_time)  # compiles / builds the equation once
+            peer_error = peer_run()
+            timing = alternate_ratio(functools.partial(l2_error, nx, end_time), peer_run)
+            rows.append({"nx": nx, "pfdem_l2": ours_error, "peer_l2": peer_error, **timing})
+        out[name] = {"rows": rows}
+    return out
+
+
+def stiff_diffusion_comparison(quick: bool = False) -> dict[str, Any]:
+    """100 implicit steps on the packing map: max difference, then ``t_peer/t_pfdem``."""
+    from pfdem.bench import peer_models as pm
+
+    sizes = [32, 64] if quick else [256, 512, 1024]
+    steps = 5 if quick else 100
+    out: dict[str, Any] = {"sizes": sizes, "steps": steps, "dt": 1.0}
+    limits = {"fipy": 512, "py-pde": 256}  # beyond: minutes per run on 2 cores (see docs)
+    for name, runner in (("fipy", pm.stiff_fipy), ("py-pde", pm.stiff_pypde)):
+        module = import_peer(name)
+        if module is None:
+            out[name] = _skipped(name)
+            continue
+        rows = []
+        for n in sizes:
+            if not quick and n > limits[name]:
+                rows.append({"n": n, "skipped": "too slow for a repeated timing (see docs)"})
+                continue
+            ours = pm.stiff_pfdem(n, steps)
+            peer = runner(module, n, steps)
+            reference = ours()
+            difference = float(np.max(np.abs(peer() - reference)))
+            timing = alternate_ratio(ours, peer)
+            rows.append({"n": n, "max_difference": difference, **timing})
+        out[name] = {"rows": rows}
+    return out
+
+
+def coupled_comparison(quick: bool = False) -> dict[str, Any]:
+    """Indentation equations (plane, frozen maps): front rates, then ``t_peer/t_pfdem``."""
+    from pfdem.bench import peer_models as pm
+
+    problem = pm.coupled_problem(quick)
+    ours = pm.coupled_pfdem(problem)
+    rate = ours()
+    fine = pm.coupled_pfdem(problem, refine=2)()
+    out: dict[str, Any] = {
+        "grid": list(problem.grid.shape),
+        "steps": problem.steps,
+        "dt": problem.dt,
+        "pfdem_front_rate": rate,
+        "pfdem_rate_vs_half_step": abs(rate - fine) / abs(fine),
+    }
+    fipy = import_peer("fipy")
+    if fipy is None:
+        out["fipy"] = _skipped("fipy")
+    else:
+        peer = pm.coupled_fipy(fipy, problem)
+        peer_rate = peer()
+        timing = alternate_ratio(ours, peer)
+        out["fipy"] = {
+            "front_rate": peer_rate,
+            "rate_vs_pfdem": abs(peer_rate - rate) / abs(rate),
+            **timing,
+        }
+    pde = import_peer("py-pde")
+    if pde is None:
+        out["py-pde"] = _skipped("py-pde")
+    else:
+        extrapolate = pm.coupled_pypde(pde, problem)
+        t_ours = min(_timed(ours)[0] for _ in range(3))
+        t_peer = extrapolate()
+        out["py-pde"] = {
+            "ratio": t_peer / t_ours,
+            "extrapolated": True,
+            "explicit_steps": pm.coupled_pypde.explicit_steps,  # type: ignore[attr-defined]
+            "sampled_steps": min(pm.coupled_pypde.explicit_steps, pm.PYPDE_SAMPLE_STEPS),  # type: ignore[attr-defined]
+            "pfdem_best_s": t_ours,
+            "peer_extrapolated_s": t_peer,
+        }
+    return out
+
+
+def _all_ratios(result: dict[str, Any]) -> list[float]:
+    ratios: list[float] = []
+    for entry in result.values():
+        if isinstance(entry, dict):
+            if "ratio" in entry:
+                ratios.append(entry["ratio"])
+            for row in entry.get("rows", []):
+                if "ratio" in row:
+                    ratios.append(row["ratio"])
+    return ratios
+
+
+def peers_benchmark(quick: bool = False) -> dict[str, Any]:
+    """The three comparisons in one run; ``value`` is the smallest ratio measured."""
+    load_before = os.getloadavg()
+    parts = {
+        "bm7": bm7_comparison(quick),
+        "stiff_diffusion": stiff_diffusion_comparison(quick),
+        "coupled": coupled_comparison(quick),
+    }
+    ratios = [r for part in parts.values() for r in _all_ratios(part)]
+    smallest = min(ratios) if ratios else math.nan
+    return {
+        **parts,
+        "value": smallest,
+        "unit": "smallest t_peer / t_pfdem (above 1: pfdem faster)",
+        "baseline": 1.0,
+        "baseline_is": "equal time",
+        "ratio": smallest,
+        "target": None,
+        "passed": None,
+        "repeat_rule": (
+            f"alternate pairs; stop when the last 3 ratios are within {SPREAD_TARGET} of "
+            f"their median (>= {MIN_PAIRS} pairs), else at {MAX_PAIRS} pairs or "
+            f"{TIME_BUDGET_S:.0f} s"
+        ),
+        "load_average_before": list(load_before),
+        "load_average_after": list(os.getloadavg()),
+    }

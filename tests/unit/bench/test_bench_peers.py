@@ -1,0 +1,58 @@
+"""``pfdem bench --peers``: a missing peer is skipped, not failed; tiny comparisons when the
+``pfdem[peers]`` extra is installed (CI does not install it: those tests skip)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pfdem.bench as bench
+from pfdem.bench import peer_models, peers
+from pfdem.cli import main
+
+
+def test_peers_are_not_in_the_default_bench() -> None:
+    assert "peers" not in bench.benchmark_names()
+
+
+def test_missing_peers_are_reported_as_skipped(monkeypatch, capsys) -> None:
+    monkeypatch.setattr(peers, "import_peer", lambda name: None)
+    code = main(["bench", "--peers", "--quick", "--json"])
+    assert code == 0
+    result = json.loads(capsys.readouterr().out)["benchmarks"]
+    assert list(result) == ["peers"]
+    report = result["peers"]
+    for part in ("bm7", "stiff_diffusion", "coupled"):
+        for name in ("fipy", "py-pde"):
+            assert "not installed" in report[part][name]["skipped"]
+    assert report["passed"] is None
+    assert math.isnan(report["ratio"])  # nothing to compare
+
+
+def test_alternate_ratio_stops_when_stable() -> None:
+    timing = peers.alternate_ratio(lambda: sum(range(2000)), lambda: sum(range(2000)))
+    assert 3 <= timing["pairs"] <= peers.MAX_PAIRS
+    assert timing["ratio"] > 0 and math.isfinite(timing["spread"])
+    assert timing["stable"] == (timing["spread"] <= peers.SPREAD_TARGET)
+
+
+def test_tiny_comparison_with_the_installed_peers() -> None:
+    fipy = pytest.importorskip("fipy")
+    pde = pytest.importorskip("pde")
+    ours = peer_models.stiff_pfdem(16, 3)
+    reference = ours()
+    # FiPy: the same finite volumes and implicit Euler: the same solution to round-off
+    fipy_run = peer_models.stiff_fipy(fipy, 16, 3)
+    assert np.max(np.abs(fipy_run() - reference)) < 1e-10
+    timing = peers.alternate_ratio(ours, fipy_run, max_pairs=3)
+    assert math.isfinite(timing["ratio"]) and timing["ratio"] > 0
+    # py-pde: forward Euler of the same operator; BM7 at the same grid and step
+    from pfdem.verification.pfhub_bm7 import l2_error
+
+    bm7_run = peer_models.bm7_pypde(pde, 16, 0.25)
+    assert bm7_run() == pytest.approx(l2_error(16, 0.25), rel=1e-6)
+    timing = peers.alternate_ratio(lambda: l2_error(16, 0.25), bm7_run, max_pairs=3)
+    assert math.isfinite(timing["ratio"]) and timing["ratio"] > 0
