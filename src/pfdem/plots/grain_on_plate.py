@@ -19,6 +19,24 @@ from pfdem.plots.style import new_figure, save
 DAY = 86400.0
 
 
+def meridian_section(
+    ds: xr.Dataset,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str, str]:
+    """x, y [µm], the grain's η, the plate mask and the axis labels of a snapshot.
+
+    A sphere's (r, z) fields are mirrored about the axis r = 0, so the section through the
+    axis is drawn (−R … R); a plane run is returned as it is.
+    """
+    eta, plate = ds["eta"].values[0], ds["plate"].values
+    if "r_m" in ds.coords or "r_m" in ds:
+        r, z = ds["r_m"].values * 1e6, ds["z_m"].values * 1e6
+        x = np.concatenate([-r[::-1], r])
+        eta = np.concatenate([eta[::-1], eta], axis=0)
+        plate = np.concatenate([plate[::-1], plate], axis=0)
+        return x, z, eta, plate, "r [µm] (mirrored about the axis)", "z [µm]"
+    return ds["x_m"].values * 1e6, ds["y_m"].values * 1e6, eta, plate, "x [µm]", "y [µm]"
+
+
 def draw(run_dir: Path) -> list[Path]:
     folder = RunFolder(run_dir)
     series, summary = folder.read_series(), folder.read_summary()
@@ -62,22 +80,22 @@ def draw(run_dir: Path) -> list[Path]:
     ax = axes[0][0]
     for path, style in ((snapshots[0], "--"), (snapshots[-1], "-")):
         with xr.open_dataset(path) as ds:
-            x, y = ds["x_m"].values * 1e6, ds["y_m"].values * 1e6
+            x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
             ax.contour(
                 x,
                 y,
-                ds["eta"].values[0].T,
+                eta.T,
                 levels=[0.5],
                 linestyles=style,
                 colors="k" if style == "-" else "0.5",
             )
-            plate_top = y[int(ds["plate"].values[0].sum()) - 1] + (y[1] - y[0]) / 2
+            plate_top = y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2
             label = f"t = {ds.attrs['time_s'] / DAY:.3g} day"
             ax.plot([], [], style, color="k" if style == "-" else "0.5", label=label)
     ax.axhspan(y[0], plate_top, color="tab:blue", alpha=0.15, lw=0, label="plate")
     ax.set_aspect("equal")
-    ax.set_xlabel("x [µm]")
-    ax.set_ylabel("y [µm]")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.legend(loc="upper right", fontsize=8)
     written.append(save(fig, out / "grain_shape.png"))
     return written

@@ -27,6 +27,7 @@ import xarray as xr
 from numpy.typing import NDArray
 
 from pfdem.io.run_folder import RunFolder
+from pfdem.plots.grain_on_plate import meridian_section
 from pfdem.plots.style import new_figure, save
 
 DAY = 86400.0
@@ -187,11 +188,12 @@ def snapshot_at_strain(case: CaseRun, strain: float) -> Path:
     return paths[int(np.argmin(np.abs(eps - strain)))]
 
 
-def _draw_shape(ax: Any, path: Path, style: str, colour: str, label: str, hatch: bool) -> None:
+def _draw_shape(
+    ax: Any, path: Path, style: str, colour: str, label: str, hatch: bool
+) -> tuple[str, str]:
     with xr.open_dataset(path) as ds:
-        x, y = ds["x_m"].values * 1e6, ds["y_m"].values * 1e6
-        eta = ds["eta"].values[0]
-        plate = ds["plate"].values.astype(bool)
+        x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
+        plate = plate.astype(bool)
     plate_top = float(y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2)
     above = np.where(plate, np.nan, eta)
     ax.contour(x, y, above.T, levels=[0.5], linestyles=style, colors=colour)
@@ -200,6 +202,7 @@ def _draw_shape(ax: Any, path: Path, style: str, colour: str, label: str, hatch:
         ax.contourf(x, y, inside.T, levels=[0.5, 1.5], colors="none", hatches=["////"])
     ax.plot([], [], style, color=colour, label=label)
     ax.axhline(plate_top, color="0.3", lw=0.8)
+    return xlabel, ylabel
 
 
 def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
@@ -214,10 +217,10 @@ def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
         later = snapshot_at_strain(case, common)
         _draw_shape(ax, start, "--", "0.5", "start", hatch=False)
         eps = float(np.interp(_time(later), case.series["time_s"], case.series["strain"]))
-        _draw_shape(ax, later, "-", "k", f"ε = {100 * eps:.1f} %", hatch=True)
+        xlabel, ylabel = _draw_shape(ax, later, "-", "k", f"ε = {100 * eps:.1f} %", hatch=True)
         with xr.open_dataset(later) as ds:
-            y = ds["y_m"].values * 1e6
-            plate_top = float(y[int(ds["plate"].values[0].sum()) - 1] + (y[1] - y[0]) / 2)
+            _, y, _, plate, _, _ = meridian_section(ds)
+            plate_top = float(y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2)
         ax.axhspan(y[0], plate_top, color="tab:blue", alpha=0.12, lw=0, label="plate")
         ax.fill_between(
             [], [], hatch="////", facecolor="none", label="overlap (dissolving contact)"
@@ -225,8 +228,8 @@ def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
         ax.set_ylim(plate_top - 25, None)
         ax.set_aspect("equal")
         ax.set_title(f"k_prec/k_diss = {case.ratio:g}", fontsize=9)
-        ax.set_xlabel("x [µm]")
-        ax.set_ylabel("y [µm]")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.legend(loc="upper right", fontsize=7)
     return save(fig, path)
 

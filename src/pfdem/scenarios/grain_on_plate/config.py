@@ -1,7 +1,9 @@
 """Config section ``[grain_on_plate]`` (paper §3, Table 4; REFERENCE §3).
 
 One grain of radius R pressed by a constant force on a plate that does not dissolve, in a
-closed domain (no evacuation). Plane 2D with an out-of-plane thickness; Δx = R/40 by default.
+closed domain (no evacuation). ``geometry = "plane"``: a cylinder in plane 2D with an
+out-of-plane thickness; ``"axisymmetric"``: a sphere in (r, z) about the axis through its
+centre. Δx = R/40 by default.
 """
 
 from __future__ import annotations
@@ -37,11 +39,22 @@ class GrainOnPlateSection(Section):
     """Geometry, load, transport and coupling of the grain-on-plate test."""
 
     section_name: ClassVar[str] = "grain_on_plate"
+    geometry: str = param(
+        "plane",
+        doc="'plane' (a cylinder of thickness thickness_m, 2D DEM) or 'axisymmetric' (a "
+        "sphere of radius R in (r, z), axial force balance on the overlap volume of "
+        "revolution; thickness_m, n_vertices, grain_density_kg_per_m3 and "
+        "dem_max_iterations do not apply)",
+        choices=("plane", "axisymmetric"),
+    )
     grain_radius_m: float = param(100e-6, doc="initial grain radius R [m]", gt=0.0)
     cell_size_m: float = param(2.5e-6, doc="cell size dx [m] (paper: R/40)", gt=0.0)
     thickness_m: float = param(100e-6, doc="out-of-plane thickness of the simulation [m]", gt=0.0)
     initial_overlap_fraction: float = param(
-        0.016, doc="initial overlap volume / grain volume (paper: 1.6 %)", gt=0.0, lt=0.5
+        0.016,
+        doc="initial overlap volume / grain volume (paper: 1.6 %; sphere: of (4/3)πR³)",
+        gt=0.0,
+        lt=0.5,
     )
     force_n: float = param(
         1.0, doc="constant force pressing the grain on the plate [N] (reference code: 1 N)", gt=0.0
@@ -118,3 +131,24 @@ class GrainOnPlateSection(Section):
             f"grain_on_plate.plate_thickness_m = {self.plate_thickness_m:g} m must be >= R/4 "
             f"({0.25 * self.grain_radius_m:g} m) to hold the indentation",
         )
+        if self.geometry == "axisymmetric":
+            from pfdem.scenarios.grain_on_plate.geometry import (
+                cap_depth_for_fraction,
+                cap_radius,
+            )
+
+            depth = cap_depth_for_fraction(self.grain_radius_m, self.initial_overlap_fraction)
+            contact_cells = cap_radius(self.grain_radius_m, depth) / self.cell_size_m
+            require(
+                contact_cells >= w,
+                f"grain_on_plate.initial_overlap_fraction = {self.initial_overlap_fraction:g} "
+                f"gives a sphere an initial contact radius of {contact_cells:.3g} cells; "
+                f"geometry 'axisymmetric' needs at least one interface width ({w:g} cells) "
+                f"to resolve the contact: raise it or refine cell_size_m",
+            )
+            require(
+                self.plate_thickness_m >= depth + w * self.cell_size_m,
+                f"grain_on_plate.plate_thickness_m = {self.plate_thickness_m:g} m must hold "
+                f"the initial cap depth {depth:g} m plus one interface width in geometry "
+                f"'axisymmetric'",
+            )

@@ -35,7 +35,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from pfdem.config import Config
 from pfdem.coupling.dem_to_pf import (
@@ -59,24 +58,17 @@ from pfdem.phasefield.free_energy import equilibrium_profile
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.grain_on_plate.config import GrainOnPlateSection
+from pfdem.scenarios.grain_on_plate.geometry import (
+    axial_equilibrium,
+    cap_depth_for_fraction,
+    lower_surface_heights,
+    mirrored,
+    overlap_radius,
+    overlap_width,
+    penetration_for_overlap,
+)
 
 log = logging.getLogger(__name__)
-
-
-def penetration_for_overlap(radius: float, fraction: float) -> float:
-    """Depth d at which a disc of radius R overlaps a half-plane by ``fraction`` of πR².
-
-    Segment area R² acos(1 - d/R) - (R - d) √(2Rd - d²) = fraction π R².
-    """
-
-    def excess(d: float) -> float:
-        return (
-            radius**2 * math.acos(1 - d / radius)
-            - (radius - d) * math.sqrt(2 * radius * d - d * d)
-            - fraction * math.pi * radius**2
-        )
-
-    return float(brentq(excess, 0.0, radius))
 
 
 class DEMEquilibriumError(SimulationDivergedError):
@@ -85,14 +77,6 @@ class DEMEquilibriumError(SimulationDivergedError):
     def __init__(self, status: str, message: str) -> None:
         super().__init__(message)
         self.status = status
-
-
-def overlap_width(polygons: list[NDArray[np.float64]]) -> float:
-    """Extent along the plate (axis 0) of the DEM overlap polygons [their length unit]."""
-    if not polygons:
-        return 0.0
-    x = np.concatenate([p[:, 0] for p in polygons])
-    return float(x.max() - x.min())
 
 
 class GrainOnPlate(Scenario):
@@ -105,16 +89,12 @@ class GrainOnPlate(Scenario):
         self.s = s
         dx = s.cell_size_m
         self.scaling = scaling_for(config, dx)
-        radius = s.grain_radius_m / dx
-        margin = s.margin_m / dx
-        plate = s.plate_thickness_m / dx
-        self.radius_cells = radius
-        self.plate_top = round(plate)
-        depth = penetration_for_overlap(radius, s.initial_overlap_fraction)
-        nx = round(2 * (radius + margin))
-        ny = round(self.plate_top + 2 * radius - depth + margin)
-        self.grid = Grid((nx, ny), 1.0, "cartesian")
-        self.centre0 = np.array([nx / 2.0, self.plate_top + radius - depth])
+        self.axisymmetric = s.geometry == "axisymmetric"
+        shape, self.plate_top, centre = self.domain_cells(s)
+        self.radius_cells = s.grain_radius_m / dx
+        self.grid = Grid(shape, 1.0, "axisymmetric" if self.axisymmetric else "cartesian")
+        self.centre0 = np.array(centre)
+        radius = self.radius_cells
         params = phase_field_parameters(config, dx)
         i, j = np.indices(self.grid.shape, dtype=float) + 0.5
         r = np.hypot(i - self.centre0[0], j - self.centre0[1])
@@ -123,7 +103,11 @@ class GrainOnPlate(Scenario):
         self.plate_mask[:, : self.plate_top] = True
         c = np.full(self.grid.shape, config.chemistry.c_eq_mol_per_m3)
         self.film_diffusivity_m2_per_s = s.diffusivity_times_width_m3_per_s / s.film_width_m
-        grain_volume = math.pi * s.grain_radius_m**2 * s.thickness_m
+        grain_volume = (
+            4.0 / 3.0 * math.pi * s.grain_radius_m**3
+            if self.axisymmetric
+            else math.pi * s.grain_radius_m**2 * s.thickness_m
+        )
         self.k_n = s.force_n / (s.initial_overlap_fraction * grain_volume)
         self.model = build_model(
             config,
@@ -145,6 +129,40 @@ class GrainOnPlate(Scenario):
         self.stranded_fraction = 0.0
         self.coupling_mass_error = 0.0
 
+    @staticmethod
+    def initial_depth_m(s: GrainOnPlateSection) -> float:
+        """Initial indentation d₀ [m]: the disc segment or spherical cap of the overlap."""
+        if s.geometry == "axisymmetric":
+            return cap_depth_for_fraction(s.grain_radius_m, s.initial_overlap_fraction)
+        return penetration_for_overlap(s.grain_radius_m, s.initial_overlap_fraction)
+
+    @classmethod
+    def domain_cells(
+        cls, s: GrainOnPlateSection
+    ) -> tuple[tuple[int, int], int, tuple[float, float]]:
+        """Grid shape, plate top (cells) and initial grain centre (cells) of the section.
+
+        Plane: x spans the grain and a margin on both sides; axisymmetric: r from the axis
+        through the grain centre to R + margin.
+        """
+        dx = s.cell_size_m
+        radius, margin = s.grain_radius_m / dx, s.margin_m / dx
+        plate_top = round(s.plate_thickness_m / dx)
+        if s.geometry == "axisymmetric":
+            depth = cap_depth_for_fraction(radius, s.initial_overlap_fraction)
+        else:
+            depth = penetration_for_overlap(radius, s.initial_overlap_fraction)
+        ny = round(plate_top + 2 * radius - depth + margin)
+        if s.geometry == "axisymmetric":
+            return (round(radius + margin), ny), plate_top, (0.0, plate_top + radius - depth)
+        nx = round(2 * (radius + margin))
+        return (nx, ny), plate_top, (nx / 2.0, plate_top + radius - depth)
+
+    @classmethod
+    def grid_cells(cls, config: Config) -> int:
+        shape, _, _ = cls.domain_cells(config.scenario)  # type: ignore[arg-type]
+        return shape[0] * shape[1]
+
     # -- the coupling loop --------------------------------------------------------------------
     def dem_equilibrium(self, vertices_m: NDArray[np.float64]) -> tuple[float, float, str, float]:
         """Vertical displacement [m], normal force [N], status and overlap width [m] at
@@ -159,6 +177,8 @@ class GrainOnPlate(Scenario):
         from pfdem.dem import Body, ContactLaw, DEMSystem, Polygon, plate, relax_to_equilibrium
 
         s, dx = self.s, self.s.cell_size_m
+        if self.axisymmetric:
+            return self.axial_dem_equilibrium()
         width = self.grid.shape[0] * dx
         grain = Body(
             Polygon(vertices_m),
@@ -187,10 +207,28 @@ class GrainOnPlate(Scenario):
         width = overlap_width([p for c in contacts for p in c.overlap_polygons])
         return float(move.translation[1]), force, result.status.name, width
 
+    def axial_dem_equilibrium(self) -> tuple[float, float, str, float]:
+        """The sphere's DEM: F = k_n V(u) on the overlap volume of revolution
+        (:func:`axial_equilibrium`); returns u [m], F [N], status and the overlap's
+        diameter 2 a_V [m] (a_V: radius where the η = ½ profile meets the plate)."""
+        dx = self.s.cell_size_m
+        heights = lower_surface_heights(self.model.eta[0], dx)
+        plane = self.plate_top * dx
+        u, volume = axial_equilibrium(heights, plane, dx, self.k_n, self.s.force_n)
+        return u, self.k_n * volume, "CONVERGED", 2.0 * overlap_radius(heights + u, plane, dx)
+
+    def contact_surface_m2(self, width_m: float) -> float:
+        """S_c [m²]: width × thickness (plane) or π a² with a = width / 2 (sphere)."""
+        if self.axisymmetric:
+            return math.pi * (0.5 * width_m) ** 2
+        return width_m * self.s.thickness_m
+
     def couple(self) -> None:
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
-        vertices = grain_polygon(model.eta[0], s.n_vertices, spacing=dx)
+        vertices = (
+            np.zeros((0, 2)) if self.axisymmetric else grain_polygon(model.eta[0], s.n_vertices, dx)
+        )
         dy, force, self.dem_status, dem_width_m = self.dem_equilibrium(vertices)
         before = float(self.grid.integrate(model.eta[0]))
         model.eta[0] = move_phase_map(model.eta[0], (0.0, dy), spacing=dx)
@@ -201,11 +239,19 @@ class GrainOnPlate(Scenario):
         else:
             self.displacement_m -= dy
         zone = contact_zone(model.eta[0], self.plate_mask, s.contact_criterion)
-        width_m = contact_width_interpolated(model.eta[0], zone, s.contact_criterion, dx)
+        if self.axisymmetric:  # the diameter 2a of the zone mirrored about the axis
+            width_m = contact_width_interpolated(
+                mirrored(model.eta[0]), mirrored(zone), s.contact_criterion, dx
+            )
+        else:
+            width_m = contact_width_interpolated(model.eta[0], zone, s.contact_criterion, dx)
         chem = self.config.chemistry
-        pressure = contact_pressure(force, width_m, s.thickness_m) if width_m > 0 else 0.0
+        surface = self.contact_surface_m2(width_m)
+        pressure = contact_pressure(force, surface, 1.0) if width_m > 0 else 0.0
         dem_pressure = (
-            contact_pressure(force, dem_width_m, s.thickness_m) if dem_width_m > 0 else 0.0
+            contact_pressure(force, self.contact_surface_m2(dem_width_m), 1.0)
+            if dem_width_m > 0
+            else 0.0
         )
         a_s = float(
             solid_activity(
@@ -280,7 +326,10 @@ class GrainOnPlate(Scenario):
         if not self.contact:
             self.couple()
             self.next_coupling = self.scaling.time_to_internal(self.s.coupling_interval_s)
+        # plane: the grain's cross-section; sphere: its meridian section (both halves)
         area = float(self.model.eta[0].sum()) * self.s.cell_size_m**2
+        if self.axisymmetric:
+            area *= 2.0
         return {
             "time_s": self.time_s,
             "displacement_m": self.displacement_m,
@@ -348,7 +397,7 @@ class GrainOnPlate(Scenario):
                 out[f"spiers_n_{name}"] = window.n
                 out[f"spiers_r_{name}"] = window.r
                 out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
-        depth = penetration_for_overlap(self.s.grain_radius_m, self.s.initial_overlap_fraction)
+        depth = self.initial_depth_m(self.s)
         eps0 = depth / (2 * self.s.grain_radius_m)
         for key, given in (("spiers_offset", eps0), ("spiers_offset_free", None)):
             try:
@@ -368,8 +417,9 @@ class GrainOnPlate(Scenario):
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
         length = self.scaling.length_m
-        coords = {"x_m": self.grid.centers(0) * length, "y_m": self.grid.centers(1) * length}
-        dims = ("x_m", "y_m")
+        names = ("r_m", "z_m") if self.axisymmetric else ("x_m", "y_m")
+        coords = {names[a]: self.grid.centers(a) * length for a in range(2)}
+        dims = names
         return coords, {
             **self.model_fields(dims, "grain"),
             "plate": FieldSpec(self.plate_mask.astype(float), dims, "1", "plate mask"),
