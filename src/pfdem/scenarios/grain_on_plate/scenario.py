@@ -18,6 +18,10 @@ exchange a named function of :mod:`pfdem.coupling`:
    interface and the plate outside the contact, "authors" is the reference code's dilated map;
    solute left in cells of κ_c = 0 is moved to the nearest diffusive cell (connected, authors).
 
+``geometry = "axisymmetric"``: a sphere in (r, z) about its axis (:mod:`.geometry`): step 2
+is the axial balance F = k_n V on the overlap volume of revolution of the lower η = ½ surface
+(k_n = F / V₀, V₀ of (4/3)πR³), step 3 an axial shift, step 4 S_c = π a² (zone radius a).
+
 Between couplings the phase field runs with these maps. A DEM equilibrium that does not
 converge stops the run (:class:`DEMEquilibriumError`) before anything of it is used. The
 domain is closed; the change of ∫η made by the interpolation of step 3 is booked as a source
