@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.config import ConfigError
+from pfdem.config.loading import read_text_file
 
 PRESSURE_COLUMN = "pressure_pa"
 RATE_COLUMN = "rate_m_per_s"
@@ -42,23 +43,13 @@ class RateData:
 def read_rate_csv(path: str | Path) -> RateData:
     """Read and validate a measured-rate CSV (clear errors name the row and the column)."""
     path = Path(path)
-    if path.is_dir():
-        raise ConfigError(f"calibration data {path} is a folder, not a CSV file")
-    if not path.is_file():
-        raise ConfigError(f"calibration data {path} does not exist")
-    try:
-        content = path.read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"calibration data {path} cannot be read: {exc.strerror}") from None
-    try:
-        text = content.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"{path}: not UTF-8 text (byte {exc.start}); the data must be a CSV text file with "
-            f"columns {PRESSURE_COLUMN}, {RATE_COLUMN}"
-        ) from None
-    if "\x00" in text:
-        raise ConfigError(f"{path}: binary data (NUL bytes); the data must be a CSV text file")
+    text = read_text_file(
+        path,
+        "calibration data",
+        "CSV",
+        f"the data must be a CSV text file with columns {PRESSURE_COLUMN}, {RATE_COLUMN}",
+        encoding="utf-8-sig",
+    )
     with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         columns = reader.fieldnames or []

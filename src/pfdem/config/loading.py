@@ -184,26 +184,36 @@ def apply_overrides(
     return out
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; a missing, unreadable, binary or malformed file is a ConfigError."""
+def read_text_file(
+    path: str | Path, what: str, kind: str, hint: str, encoding: str = "utf-8"
+) -> str:
+    """Text of a user's input file; a folder, a missing, unreadable, binary or non-UTF-8 file
+    is a ConfigError naming the file (``what`` names it, e.g. "config file"; ``kind`` is the
+    expected format, e.g. "TOML"; ``hint`` says what the file must be)."""
     path = Path(path)
     if path.is_dir():
-        raise ConfigError(f"config file {path} is a folder, not a TOML file")
+        raise ConfigError(f"{what} {path} is a folder, not a {kind} file")
     if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
+        raise ConfigError(f"{what} {path} does not exist")
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise ConfigError(f"config file {path} cannot be read: {exc.strerror}") from None
+        raise ConfigError(f"{what} {path} cannot be read: {exc.strerror}") from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode(encoding)
     except UnicodeDecodeError as exc:
         raise ConfigError(
             f"{path}: not UTF-8 text (byte {exc.start} is {raw[exc.start : exc.start + 1]!r}); "
-            "a config is a TOML text file"
+            f"{hint}"
         ) from None
     if "\x00" in text:
-        raise ConfigError(f"{path}: binary data (NUL bytes); a config is a TOML text file")
+        raise ConfigError(f"{path}: binary data (NUL bytes); {hint}")
+    return text
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable, binary or malformed file is a ConfigError."""
+    text = read_text_file(path, "config file", "TOML", "a config is a TOML text file")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
