@@ -195,22 +195,28 @@ def check_steps(config: Config, scenario: Scenario, done_steps: int = 0) -> None
     """Refuse a run that needs more than ``run.max_steps`` steps to reach its end time (and,
     first, a hopeless diffusion number: :func:`check_diffusion_number`).
 
-    The step never exceeds ``model.dt_ref`` (the explicit stability limit times
-    ``numerics.stability_safety``, capped by ``numerics.dt_max_s``), so (end - t)/dt_ref is a
-    lower bound on the steps left.
+    The step never exceeds ``model.largest_dt`` (the explicit stability limit, or for
+    ``imex_rk2`` the reaction limit, times ``numerics.stability_safety``, capped by
+    ``numerics.dt_max_s``), so (end - t)/largest_dt is a lower bound on the steps left.
     """
     check_diffusion_number(config, scenario)
     model = scenario.model
+    largest = model.largest_dt
     remaining = scenario.scaling.time_to_internal(config.run.end_time_s) - model.time
-    needed = math.ceil(max(remaining, 0.0) / model.dt_ref) if model.dt_ref > 0 else math.inf
+    needed = math.ceil(max(remaining, 0.0) / largest) if largest > 0 else math.inf
     allowed = config.run.max_steps - done_steps
     if needed > allowed:
-        dt_s = scenario.scaling.time_to_si(model.dt_ref)
+        dt_s = scenario.scaling.time_to_si(largest)
         cap = config.numerics.dt_max_s
+        limit = (
+            "the explicit stability limit"
+            if config.numerics.allen_cahn_scheme != "imex_rk2"
+            else "the reaction limit 2 s/(2h)"
+        )
         cause = (
             f"numerics.dt_max_s = {cap!r} s"
             if cap is not None and cap <= dt_s * (1 + 1e-9)
-            else "the explicit stability limit"
+            else limit
         )
         raise ConfigError(
             f"run.end_time_s = {config.run.end_time_s!r} s needs at least {needed:.4g} steps "

@@ -407,6 +407,18 @@ class PhaseFieldModel:
             return 0.0
         return 1.5 * self.params.beta * max(self.params.k_diss, self.params.k_prec)
 
+    @property
+    def largest_dt(self) -> float:
+        """No step of this model is longer (internal time).
+
+        ``dt_ref`` for the explicit and semi-implicit schemes; for ``"imex_rk2"`` the explicit
+        reaction's limit at zero tilt, ``2 s / (2h)`` (:meth:`suggest_dt`), within ``dt_max``.
+        """
+        if self._helmholtz is None:
+            return self.dt_ref
+        reaction_limit = self.stability_safety / self.params.barrier_height
+        return reaction_limit if self.dt_max is None else min(reaction_limit, self.dt_max)
+
     def suggest_dt(self) -> float:
         """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits.
 
