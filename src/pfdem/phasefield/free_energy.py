@@ -53,3 +53,13 @@ def front_speed(tilt: float, mobility: float, kappa: float, barrier_height: floa
     Positive ``tilt`` dissolves the solid (η → 0), so the front recedes into it.
     """
     return 3.0 * mobility * tilt * profile_thickness(kappa, barrier_height)
+
+
+def explicit_step_limit(
+    laplacian_bound: float, kappa: float, barrier_height: float, stability_safety: float
+) -> float:
+    """Largest stable forward-Euler Allen-Cahn step without tilt [1/L]:
+    ``s · 2 / (ρ κ + 2h)``, ρ the spectral-radius bound of the discrete Laplacian (unit cell
+    spacing), s the safety factor; divide by the mobility L for seconds.
+    """
+    return stability_safety * 2.0 / (laplacian_bound * kappa + 2.0 * barrier_height)

@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
 from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads, laplacian_at_2d
+from pfdem.phasefield.free_energy import explicit_step_limit
 from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_step
 from pfdem.phasefield.tilt import coupled_tilt
 
@@ -338,7 +339,7 @@ class PhaseFieldModel:
         )
         rho = self.laplacian.spectral_radius_bound
         self._rho = rho
-        dt_ref = stability_safety * 2.0 / (rho * params.kappa + 2.0 * params.barrier_height)
+        dt_ref = explicit_step_limit(rho, params.kappa, params.barrier_height, stability_safety)
         self.dt_ref = dt_ref if dt_max is None else min(dt_ref, dt_max)
         self.dt_max = dt_max
         self._helmholtz = HelmholtzSolver(grid) if allen_cahn_scheme == "imex_rk2" else None

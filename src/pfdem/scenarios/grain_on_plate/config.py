@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from pfdem.config import Config, Section, param, require
-from pfdem.phasefield.free_energy import gradient_coefficient
+from pfdem.phasefield.free_energy import explicit_step_limit, gradient_coefficient
 
 LAPLACIAN_BOUND_2D = 8.0
 """Gershgorin bound of the 5-point Laplacian (unit spacing) that sets the largest model step."""
@@ -26,9 +26,7 @@ def largest_step_s(config: Config) -> float:
     pf, num = config.phase_field, config.numerics
     kappa = gradient_coefficient(pf.barrier_height, pf.interface_width_cells)
     step = (
-        num.stability_safety
-        * 2.0
-        / (LAPLACIAN_BOUND_2D * kappa + 2.0 * pf.barrier_height)
+        explicit_step_limit(LAPLACIAN_BOUND_2D, kappa, pf.barrier_height, num.stability_safety)
         / pf.mobility_per_s
     )
     return step if num.dt_max_s is None else min(step, num.dt_max_s)
