@@ -773,9 +773,9 @@ def test_tilt_beyond_the_barrier_warns(caplog):
     from pfdem.config import load_config
     from pfdem.driver.preflight import check_config
 
-    config = load_config(EXAMPLES / "planar_front.toml", ["planar_front.tilt=0.5"])
+    config = load_config(EXAMPLES / "planar_front.toml", ["planar_front.tilt=0.8"])
     warnings = check_config(config)
-    assert len(warnings) == 1 and "h/3 = 0.3333" in warnings[0] and "tilt = 0.5" in warnings[0]
+    assert len(warnings) == 1 and "2h/3 = 0.6667" in warnings[0] and "tilt = 0.8" in warnings[0]
     assert check_config(load_config(EXAMPLES / "planar_front.toml")) == []
 
 

@@ -1,10 +1,10 @@
 """Checks before the first step: is the run possible on this machine and numerically sane?
 
 :func:`check_config` runs before anything is allocated (memory estimate, a_s bound, coupling
-interval, tilt against the double-well barrier); :func:`check_steps` runs once the scenario is
-built (it needs the stability limit of the step). A refusal is a :class:`ConfigError` (CLI exit
-2) stating the estimate and what to change; a doubtful but possible run gets a warning, also
-returned so that meta.json can keep it.
+interval, largest tilt against the travelling-wave range); :func:`check_steps` runs once the
+scenario is built (it needs the stability limit of the step). A refusal is a
+:class:`ConfigError` (CLI exit 2) stating the estimate and what to change; a doubtful but
+possible run gets a warning, also returned so that meta.json can keep it.
 """
 
 from __future__ import annotations
@@ -17,8 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from pfdem.config import Config, ConfigError
+from pfdem.phasefield.tilt import (
+    METASTABILITY_LIMIT,
+    TRAVELLING_WAVE_LIMIT,
+    largest_coupled_tilt,
+)
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
+from pfdem.scenarios.common import kinetic_factor
 
 log = logging.getLogger(__name__)
 
@@ -144,19 +150,66 @@ def check_coupling_interval(config: Config) -> None:
         )
 
 
-def tilt_warnings(config: Config) -> list[str]:
-    """A prescribed tilt beyond the double-well barrier, |e| >= h/3, removes the metastable
-    phase: the interface is no longer a travelling front and the model's front kinetics do
-    not apply (paper eq. 3: f = h η²(1-η)² + e g(η) keeps both minima only for |e| < h/3)."""
+TILT_EVIDENCE = (
+    "a flat front with a steep leading edge then departs from the travelling wave: measured "
+    "speed -3 % at 0.8 h, -7 % at h, -44 % at 4 h against 3 L e sqrt(2 kappa/h) "
+    "(docs/verification.md, 'Tilt range')"
+)
+"""The measured departure quoted in the tilt warning (``python -m pfdem.verification.tilt_range``,
+w = 12, steps of 0.1 x the stability step, 24 thicknesses of travel)."""
+
+
+def tilt_estimate(config: Config) -> tuple[float, str] | None:
+    """Largest |e_d| the run may apply and the keys and values that set it; None if unknown.
+
+    planar_front: its prescribed tilt. Coupled scenarios:
+    :func:`~pfdem.phasefield.tilt.largest_coupled_tilt` of the mesh-rescaled k_diss, k_prec
+    and the scenario's :meth:`~pfdem.scenarios.base.Scenario.largest_solid_activity`.
+    """
     tilt = getattr(config.scenario, "tilt", None)
+    if tilt is not None:
+        return abs(float(tilt)), f"{config.scenario.section_name}.tilt = {tilt!r}"
+    activity = scenario_class(config.run.scenario).largest_solid_activity(config)
+    if activity is None:
+        return None
+    a_s, load = activity
+    chem = config.chemistry
+    cell = getattr(config.scenario, "cell_size_m", None)
+    factor = 1.0 if cell is None else kinetic_factor(config, float(cell))
+    k_diss, k_prec = chem.k_diss * factor, chem.k_prec * factor
+    estimate = largest_coupled_tilt(k_diss, k_prec, a_s)
+    rescale = (
+        ""
+        if factor == 1.0
+        else f" x chemistry.kinetics_reference_cell_m / {config.scenario.section_name}"
+        f".cell_size_m = {factor:.4g}"
+    )
+    keys = (
+        f"max(k_diss a_s,max, k_prec (a_s,max - 1)) with chemistry.k_diss = {chem.k_diss!r}, "
+        f"k_prec = {chem.k_prec!r}{rescale}, a_s,max = {a_s:.4g} from {load}"
+    )
+    return estimate, keys
+
+
+def tilt_warnings(config: Config) -> list[str]:
+    """A tilt beyond the travelling-wave range, |e_d| > (2/3) h, gets a warning.
+
+    Up to h/3 the double well keeps both minima; up to 2h/3 the front is still the interface's
+    travelling wave (speed 3 L e √(2κ/h), tanh profile of the set width) although the phase
+    ahead is unstable; beyond, the front is pulled by that instability and the model's front
+    kinetics no longer hold (:data:`~pfdem.phasefield.tilt.TRAVELLING_WAVE_LIMIT`).
+    """
+    found = tilt_estimate(config)
     h = config.phase_field.barrier_height
-    if tilt is None or abs(tilt) < h / 3:
+    bound = TRAVELLING_WAVE_LIMIT * h
+    if found is None or found[0] <= bound:
         return []
-    key = f"{config.scenario.section_name}.tilt"
+    estimate, keys = found
     return [
-        f"{key} = {tilt!r} is beyond the double-well barrier (|e| >= h/3 = {h / 3:.4g} with "
-        f"phase_field.barrier_height = {h:g}): the metastable phase disappears and the front "
-        "speed no longer follows the sharp-interface law"
+        f"the tilt may reach |e_d| = {estimate:.4g} ({keys}), beyond the travelling-wave "
+        f"range |e_d| <= 2h/3 = {bound:.4g} (phase_field.barrier_height = {h!r}; the "
+        f"metastable well already disappears at h/3 = {METASTABILITY_LIMIT * h:.4g}): "
+        f"{TILT_EVIDENCE}"
     ]
 
 

@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from pfdem.phasefield.tilt import TRAVELLING_WAVE_LIMIT
+
 KAPPA_WIDTH_DIVISOR = 9.86
 """κ = h w² / 9.86 (w the interface width); 9.86 ≈ π² as in the reference implementation."""
 
@@ -53,6 +55,22 @@ def front_speed(tilt: float, mobility: float, kappa: float, barrier_height: floa
     Positive ``tilt`` dissolves the solid (η → 0), so the front recedes into it.
     """
     return 3.0 * mobility * tilt * profile_thickness(kappa, barrier_height)
+
+
+def selected_front_speed(
+    tilt: float, mobility: float, kappa: float, barrier_height: float
+) -> float:
+    """Speed of a flat front with a steep leading edge under a constant tilt e.
+
+    Up to |e| = 2h/3 the travelling wave :func:`front_speed` (pushed front); beyond, the
+    pulled front ``sign(e) 2 L √(κ(6|e| - 2h))`` set by the growth rate L(6|e| - 2h) of the
+    unstable phase ahead (see :data:`pfdem.phasefield.tilt.TRAVELLING_WAVE_LIMIT`). Both
+    agree at |e| = 2h/3.
+    """
+    if abs(tilt) <= TRAVELLING_WAVE_LIMIT * barrier_height:
+        return front_speed(tilt, mobility, kappa, barrier_height)
+    growth = 6.0 * abs(tilt) - 2.0 * barrier_height
+    return math.copysign(2.0 * mobility * math.sqrt(kappa * growth), tilt)
 
 
 def explicit_step_limit(

@@ -38,6 +38,13 @@ class Scenario(ABC):
         (for the memory estimate checked before a run starts); None if not known."""
         return None
 
+    @classmethod
+    def largest_solid_activity(cls, config: Config) -> tuple[float, str] | None:
+        """Largest a_s = exp(P V_m/(R T)) the run is expected to apply, from ``config`` alone,
+        and the keys and values that set it (for the tilt check before a run starts); None
+        if the scenario applies no load or its pressures are only known once it runs."""
+        return None
+
     # -- hooks ------------------------------------------------------------------------------
     def before_step(self, dt: float) -> None:  # noqa: B027 - optional hook
         """Called before each step of internal length ``dt`` (update maps, evacuate ...)."""

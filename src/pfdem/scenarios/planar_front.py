@@ -34,7 +34,7 @@ class PlanarFrontSection(Section):
     width_cells: int = param(2, doc="cells across (the front is flat)", ge=1)
     tilt: float = param(
         0.1,
-        doc="prescribed tilt e_d (>0 dissolves), |e| < h/3 keeps metastability",
+        doc="prescribed tilt e_d (>0 dissolves); beyond |e| = 2h/3 the run warns (pulled front)",
         gt=-10.0,
         lt=10.0,
     )

@@ -62,6 +62,7 @@ from pfdem.phasefield.free_energy import equilibrium_profile
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.grain_on_plate.config import GrainOnPlateSection
+from pfdem.scenarios.grain_on_plate.contact_load import initial_contact_activity
 from pfdem.scenarios.grain_on_plate.geometry import (
     axial_equilibrium,
     cap_depth_for_fraction,
@@ -132,6 +133,10 @@ class GrainOnPlate(Scenario):
         self.dem_status = ""
         self.stranded_fraction = 0.0
         self.coupling_mass_error = 0.0
+
+    @classmethod
+    def largest_solid_activity(cls, config: Config) -> tuple[float, str]:
+        return initial_contact_activity(config)
 
     @staticmethod
     def initial_depth_m(s: GrainOnPlateSection) -> float:

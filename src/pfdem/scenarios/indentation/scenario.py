@@ -76,6 +76,23 @@ class Indentation(Scenario):
         shape = cls.cells_of(config.scenario).shape  # type: ignore[arg-type]
         return shape[0] * shape[1]
 
+    @classmethod
+    def largest_solid_activity(cls, config: Config) -> tuple[float, str]:
+        s: IndentationSection = config.scenario  # type: ignore[assignment]
+        chem = config.chemistry
+        a_s = float(
+            solid_activity(
+                s.pressure_pa,
+                chem.molar_volume_m3_per_mol,
+                chem.temperature_k,
+                chem.gas_constant_j_per_mol_k,
+            )
+        )
+        return a_s, (
+            f"indentation.pressure_pa = {s.pressure_pa!r} (in the film; the front control "
+            "raises it locally where the front lags)"
+        )
+
     def __init__(self, config: Config) -> None:
         super().__init__(config)
         s: IndentationSection = config.scenario  # type: ignore[assignment]
