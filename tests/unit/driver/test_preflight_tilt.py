@@ -9,6 +9,7 @@ from pfdem.driver.preflight import check_config, tilt_estimate, tilt_warnings
 from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.free_energy import selected_front_speed
 from pfdem.phasefield.tilt import TRAVELLING_WAVE_LIMIT, largest_coupled_tilt
+from pfdem.scenarios import scenario_class
 from pfdem.scenarios.grain_on_plate.contact_load import initial_contact_activity
 from pfdem.verification.tilt_range import front_departure
 
@@ -112,3 +113,13 @@ def test_a_run_stays_below_its_estimate(examples_dir, tmp_path):
     estimate, _ = tilt_estimate(load_config(examples_dir / "indentation.toml"))
     assert len(tilts) >= 2 and tilts[0][1] == 0.0  # the film starts at its loaded solubility
     assert all(0.0 < tilt < estimate for _, tilt in tilts[1:])
+
+
+def test_grain_on_plate_estimate_bounds_its_first_coupling(examples_dir):
+    # the geometric initial contact (83 um) is narrower than the diffuse contact zone the run
+    # measures (112 um), so the estimated a_s (1.67) is above the first coupling's (1.46)
+    config = load_config(examples_dir / "grain_on_plate.toml")
+    scenario = scenario_class(config.run.scenario)(config)
+    scenario.measure()  # the first coupling (DEM equilibrium), as at the start of a run
+    estimate, _ = initial_contact_activity(config)
+    assert 1.0 < scenario.contact["solid_activity"] <= estimate
