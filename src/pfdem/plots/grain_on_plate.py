@@ -3,12 +3,15 @@
 - ``strain.png``: ε(t) with the Spiers fit ε = ((n+1) k t)^{1/(n+1)};
 - ``activity_vs_strain.png``: solid activity in the contact vs strain;
 - ``pore_concentration.png``: mean pore supersaturation (c - c_eq)/c_eq vs time;
-- ``grain_shape.png``: η = ½ outline at the first and last snapshots, and the plate.
+- ``grain_shape.png``: η = ½ outline at the first and last snapshots above the plate, the
+  part the DEM pushes into the plate hatched as the overlap (the dissolving contact), so it
+  does not read as the grain passing into the plate.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -35,6 +38,27 @@ def meridian_section(
         plate = np.concatenate([plate[::-1], plate], axis=0)
         return x, z, eta, plate, "r [µm] (mirrored about the axis)", "z [µm]"
     return ds["x_m"].values * 1e6, ds["y_m"].values * 1e6, eta, plate, "x [µm]", "y [µm]"
+
+
+def draw_shape(
+    ax: Any, path: Path, style: str, colour: str, label: str, hatch: bool
+) -> tuple[str, str, float, float]:
+    """Draw a snapshot's grain outline (η = ½) above the plate, and hatch the overlap.
+
+    Returns the axis labels, the plate top and the lowest y [µm].
+    """
+    with xr.open_dataset(path) as ds:
+        x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
+        plate = plate.astype(bool)
+    plate_top = float(y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2)
+    above = np.where(plate, np.nan, eta)
+    ax.contour(x, y, above.T, levels=[0.5], linestyles=style, colors=colour)
+    if hatch:
+        inside = np.where(plate & (eta >= 0.5), 1.0, np.nan)
+        ax.contourf(x, y, inside.T, levels=[0.5, 1.5], colors="none", hatches=["////"])
+    ax.plot([], [], style, color=colour, label=label)
+    ax.axhline(plate_top, color="0.3", lw=0.8)
+    return xlabel, ylabel, plate_top, float(y[0])
 
 
 def draw(run_dir: Path) -> list[Path]:
@@ -78,21 +102,12 @@ def draw(run_dir: Path) -> list[Path]:
     snapshots = folder.snapshot_paths()
     fig, axes = new_figure(width=4.5, height=4.5)
     ax = axes[0][0]
-    for path, style in ((snapshots[0], "--"), (snapshots[-1], "-")):
+    for path, style, colour in ((snapshots[0], "--", "0.5"), (snapshots[-1], "-", "k")):
         with xr.open_dataset(path) as ds:
-            x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
-            ax.contour(
-                x,
-                y,
-                eta.T,
-                levels=[0.5],
-                linestyles=style,
-                colors="k" if style == "-" else "0.5",
-            )
-            plate_top = y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2
             label = f"t = {ds.attrs['time_s'] / DAY:.3g} day"
-            ax.plot([], [], style, color="k" if style == "-" else "0.5", label=label)
-    ax.axhspan(y[0], plate_top, color="tab:blue", alpha=0.15, lw=0, label="plate")
+        xlabel, ylabel, plate_top, y0 = draw_shape(ax, path, style, colour, label, style == "-")
+    ax.axhspan(y0, plate_top, color="tab:blue", alpha=0.15, lw=0, label="plate")
+    ax.fill_between([], [], hatch="////", facecolor="none", label="overlap (dissolving contact)")
     ax.set_aspect("equal")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)

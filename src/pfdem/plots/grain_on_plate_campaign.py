@@ -27,7 +27,7 @@ import xarray as xr
 from numpy.typing import NDArray
 
 from pfdem.io.run_folder import RunFolder
-from pfdem.plots.grain_on_plate import meridian_section
+from pfdem.plots.grain_on_plate import draw_shape
 from pfdem.plots.style import new_figure, save
 
 DAY = 86400.0
@@ -188,23 +188,6 @@ def snapshot_at_strain(case: CaseRun, strain: float) -> Path:
     return paths[int(np.argmin(np.abs(eps - strain)))]
 
 
-def _draw_shape(
-    ax: Any, path: Path, style: str, colour: str, label: str, hatch: bool
-) -> tuple[str, str]:
-    with xr.open_dataset(path) as ds:
-        x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
-        plate = plate.astype(bool)
-    plate_top = float(y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2)
-    above = np.where(plate, np.nan, eta)
-    ax.contour(x, y, above.T, levels=[0.5], linestyles=style, colors=colour)
-    if hatch:
-        inside = np.where(plate & (eta >= 0.5), 1.0, np.nan)
-        ax.contourf(x, y, inside.T, levels=[0.5, 1.5], colors="none", hatches=["////"])
-    ax.plot([], [], style, color=colour, label=label)
-    ax.axhline(plate_top, color="0.3", lw=0.8)
-    return xlabel, ylabel
-
-
 def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
     members = _by_group(cases)[cases[0].group]
     if len(members) < 2:
@@ -215,13 +198,12 @@ def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
     for ax, case in zip(axes[0], (slow, fast), strict=True):
         start = case.folder.snapshot_paths()[0]
         later = snapshot_at_strain(case, common)
-        _draw_shape(ax, start, "--", "0.5", "start", hatch=False)
+        draw_shape(ax, start, "--", "0.5", "start", hatch=False)
         eps = float(np.interp(_time(later), case.series["time_s"], case.series["strain"]))
-        xlabel, ylabel = _draw_shape(ax, later, "-", "k", f"ε = {100 * eps:.1f} %", hatch=True)
-        with xr.open_dataset(later) as ds:
-            _, y, _, plate, _, _ = meridian_section(ds)
-            plate_top = float(y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2)
-        ax.axhspan(y[0], plate_top, color="tab:blue", alpha=0.12, lw=0, label="plate")
+        xlabel, ylabel, plate_top, y0 = draw_shape(
+            ax, later, "-", "k", f"ε = {100 * eps:.1f} %", hatch=True
+        )
+        ax.axhspan(y0, plate_top, color="tab:blue", alpha=0.12, lw=0, label="plate")
         ax.fill_between(
             [], [], hatch="////", facecolor="none", label="overlap (dissolving contact)"
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +54,7 @@ def test_envelopes_hold_75_percent(tmp_path):
         assert np.mean(y >= env.lower_factor * f) == pytest.approx(0.75, abs=0.03)
 
 
-def test_recovers_known_kappa_w_from_model_data(examples_dir, tmp_path):
+def test_recovers_known_kappa_w_from_model_data(examples_dir, tmp_path, caplog):
     true_kw = 6e-18
     rows = []
     for pressure in (100e6, 150e6, 200e6, 250e6, 300e6):
@@ -73,9 +74,14 @@ def test_recovers_known_kappa_w_from_model_data(examples_dir, tmp_path):
     data = read_rate_csv(_write(tmp_path / "d.csv", "pressure_pa,rate_m_per_s\n" + "\n".join(rows)))
     base = load_config(examples_dir / "indentation.toml", SHORT)
     assert base.scenario.diffusivity_times_width_m3_per_s == 4e-18  # type: ignore[attr-defined]
-    result = calibrate(data, base, tmp_path / "cal")
+    with caplog.at_level(logging.INFO, logger="pfdem.calibration"):
+        result = calibrate(data, base, tmp_path / "cal")
     assert result.converged
     assert result.kappa_w_m3_per_s == pytest.approx(true_kw, rel=0.05)
+    # progress: one line per simulated run and per iteration of the search
+    shown = [r.getMessage() for r in caplog.records if r.name.startswith("pfdem.calibration")]
+    assert sum(m.startswith("run ") for m in shown) == len(result.to_dict()["runs"])
+    assert any(m.startswith("iteration ") for m in shown)
     report = result.to_dict()
     assert report["diffusion_limited"] and report["sat_film_min"] >= 0.8
     json.dumps(report)  # serialisable
