@@ -757,6 +757,8 @@ def test_memory_estimate_refuses_with_estimate_and_available(tmp_path, capsys, m
     for example, overrides in (
         ("planar_front", ["planar_front.length_cells=2000", "planar_front.width_cells=1000"]),
         ("indentation", ["indentation.cell_size_m=0.1e-6"]),  # 2.9e5 cells, ~0.27 GiB
+        ("grain_on_plate", ["grain_on_plate.cell_size_m=1e-6"]),  # 8.7e4 cells, ~0.08 GiB
+        ("packing", ["packing.cell_size_m=1.5e-6"]),  # 9.0e4 cells, ~0.08 GiB
     ):
         argv = ["run", str(EXAMPLES / f"{example}.toml"), "--out", str(tmp_path / example)]
         # max_steps=1: should the memory check not refuse, the step check does, before compute
