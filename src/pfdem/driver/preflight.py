@@ -209,7 +209,8 @@ def tilt_warnings(config: Config) -> list[str]:
         f"the tilt may reach |e_d| = {estimate:.4g} ({keys}), beyond the travelling-wave "
         f"range |e_d| <= 2h/3 = {bound:.4g} (phase_field.barrier_height = {h!r}; the "
         f"metastable well already disappears at h/3 = {METASTABILITY_LIMIT * h:.4g}): "
-        f"{TILT_EVIDENCE}"
+        f"{TILT_EVIDENCE}; to stay inside, lower the keys above or raise "
+        "phase_field.barrier_height"
     ]
 
 
