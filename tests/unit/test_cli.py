@@ -69,3 +69,19 @@ def test_verify_json_is_one_object(capsys):
     assert code == 0
     case = payload["cases"]["tilt_sign"]
     assert set(case) >= {"error", "threshold", "passed"} and case["passed"] is True
+
+
+def test_every_option_of_every_subcommand_has_help():
+    import argparse
+
+    from pfdem.cli import build_parser
+
+    parser = build_parser()
+    (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert set(SUBCOMMANDS) <= set(commands.choices)
+    for name, sub in commands.choices.items():
+        for action in sub._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help and action.help.strip(), f"pfdem {name} {action.dest}: no help"
+            assert "%%" not in sub.format_help(), f"pfdem {name} --help prints '%%'"
