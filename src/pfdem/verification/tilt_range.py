@@ -13,9 +13,10 @@ see :data:`~pfdem.phasefield.tilt.TRAVELLING_WAVE_LIMIT`).
 
 Set-up: the solid starts with a steep leading edge, η = 1 exactly beyond ``STEEP_EDGE``
 thicknesses ahead of the 0.5 level, as in every run (the deep solid is η = 1 to round-off).
-With the tanh tail kept to round-off instead, an unstable solid takes its speed from the tail
-(initial data decaying like e^{-2x/δ} move at 3 L e δ for any e): the speed then agrees with
-the formula while telling nothing about the interface. The front recedes ``travel``
+With the tanh tail kept to round-off instead (``steep=False``), an unstable solid takes its
+speed from the tail (data decaying like e^{-2x/δ} move at 3 L e δ for any e) until the front
+reaches the depth where the tail has rounded to 1: the speed then agrees with the formula
+while telling nothing about the interface. The front recedes ``travel``
 thicknesses at a fixed step, ``step_fraction`` × the model's stability step; the speed is
 the slope of ∫η dx over the second half of the travel, the width and the largest difference
 from the tanh profile through the final 0.5 crossing are read at the end.
@@ -89,6 +90,7 @@ def front_departure(
     interface_width_cells: float = 12.0,
     travel_thicknesses: float = 24.0,
     step_fraction: float = 0.1,
+    steep: bool = True,
 ) -> Departure:
     """Run the steep-edged front under ``tilt`` (e/h, > 0) and compare it with the wave.
 
@@ -98,6 +100,8 @@ def front_departure(
     interface_width_cells : w (δ = w / 2.22 cells)
     travel_thicknesses : distance the front recedes at the wave speed [δ]
     step_fraction : the fixed step as a fraction of the model's first suggested (stability) step
+    steep : cut the solid to η = 1 beyond :data:`STEEP_EDGE` thicknesses (False: keep the tanh
+        tail to round-off)
     """
     if tilt <= 0:
         raise ValueError(f"tilt must be > 0 (the front recedes into the solid), got {tilt!r}")
@@ -105,7 +109,8 @@ def front_departure(
     delta = strip.thickness
     start = float(round((SOLID_MARGIN + travel_thicknesses) * delta))
     eta = equilibrium_profile(strip.x - start, strip.kappa, BARRIER_HEIGHT)
-    eta[strip.x < start - STEEP_EDGE * delta] = 1.0
+    if steep:
+        eta[strip.x < start - STEEP_EDGE * delta] = 1.0
     model = make_model(strip, eta, prescribed_tilt=tilt)
     exact = front_speed(tilt, 1.0, strip.kappa, BARRIER_HEIGHT)
     dt = model.suggest_dt() * step_fraction
@@ -175,6 +180,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--step-fraction", type=float, default=0.1, help="fixed step / stability step"
     )
     parser.add_argument(
+        "--keep-tail", action="store_true", help="keep the tanh tail (no steep edge)"
+    )
+    parser.add_argument(
         "--run", type=Path, help="a coupled run folder: the tilt on its interface cells"
     )
     args = parser.parse_args(argv)
@@ -191,7 +199,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("|---|---|---|---|---|---|")
     for width in args.widths:
         for tilt in args.tilts:
-            d = front_departure(tilt, width, args.travel, args.step_fraction)
+            d = front_departure(
+                tilt, width, args.travel, args.step_fraction, steep=not args.keep_tail
+            )
             print(
                 f"| {width:g} | {tilt:.3g} | {100 * d.speed_error:+.2f} % | "
                 f"{100 * d.theory_speed_error:+.1f} % | {100 * d.width_change:+.2f} % | "
