@@ -81,6 +81,9 @@ class Simulation:
         self.snapshot_index = 0
         self.first_snapshot: Snapshot | None = None
         self.last_snapshot: Snapshot | None = None
+        self.frames: list[Snapshot] | None = None
+        """The scenario's ``figure_frame`` of every snapshot since the first (None when this
+        process did not write the first one: a resumed run)."""
         self.initial_mass = scenario.mass()
         self.wall_time_before = 0.0
         self.stop_reason = ""
@@ -105,21 +108,27 @@ class Simulation:
         coords, fields = self.scenario.snapshot()
         attrs = self.scenario.snapshot_attrs()
         index, time_s = self.snapshot_index, self.scenario.time_s
-        self.folder.write_snapshot(index, time_s, coords, fields, attrs, self.vtk)
+        extra_vtk = self.scenario.write_extra_vtk
+        self.folder.write_snapshot(index, time_s, coords, fields, attrs, self.vtk, extra_vtk)
         # Kept for the figures at the end (drawn from memory, not re-read from fields/).
         self.last_snapshot = snapshot_in_memory(index, time_s, coords, fields, attrs)
         if index == 0:
             self.first_snapshot = self.last_snapshot
+            self.frames = []
+        frame = self.scenario.figure_frame(self.last_snapshot)
+        if frame is not None and self.frames is not None:
+            self.frames.append(frame)
         self.snapshot_index += 1
         self.last_snapshot_time_s = self.scenario.time_s
 
     def run_record(self, summary: Mapping[str, Any]) -> RunRecord | None:
         """What the figures need, from memory; None when this process did not write the
         run's first snapshot (a resumed run: its figures are drawn from the folder)."""
-        if self.first_snapshot is None or self.last_snapshot is None:
+        if self.first_snapshot is None or self.last_snapshot is None or self.frames is None:
             return None
+        first, last = self.first_snapshot, self.last_snapshot
         name = self.scenario.name
-        return record_from_memory(name, summary, self.rows, self.first_snapshot, self.last_snapshot)
+        return record_from_memory(name, summary, self.rows, first, last, tuple(self.frames))
 
     def state_dict(self) -> dict[str, Any]:
         state = self.scenario.state_dict()

@@ -1,10 +1,12 @@
 """What a run's figures are drawn from, read from its folder or handed over from memory.
 
 A :class:`RunRecord` holds the summary (as in ``summary.json``), the series (as in
-``series.csv``) and the first and last snapshots (as in ``fields/``). The plot functions take
-a record only, so one drawing code path serves both sources: :func:`read_run_record` (``pfdem
-plot DIR``, from the folder alone) and :func:`record_from_memory` (the end of a run, from the
-driver's own arrays, without re-reading what it has just written). Both give the same values:
+``series.csv``), the first and last snapshots (as in ``fields/``) and, for figures that need
+every snapshot (a movie), a reduced frame of each (the scenario's ``figure_frame``). The
+plot functions take a record only, so one drawing code path serves both sources:
+:func:`read_run_record` (``pfdem plot DIR``, from the folder alone) and
+:func:`record_from_memory` (the end of a run, from the driver's own arrays, without re-reading
+what it has just written). Both give the same values:
 the series and snapshots are written losslessly (``repr`` floats, float64 netCDF) and the
 summary goes through the same JSON encoding as ``summary.json``.
 """
@@ -12,7 +14,7 @@ summary goes through the same JSON encoding as ``summary.json``.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +45,13 @@ class RunRecord:
     series: Mapping[str, NDArray[np.float64]]
     first_snapshot: Snapshot
     last_snapshot: Snapshot
+    frames: tuple[Snapshot, ...] = ()
+    """``figure_frame(snapshot)`` of every snapshot in order; () if the figures need none."""
+
+
+FigureFrame = Callable[[Snapshot], Snapshot | None]
+"""Reduces a snapshot to what a scenario's figures need of every snapshot
+(:meth:`pfdem.scenarios.base.Scenario.figure_frame`)."""
 
 
 def snapshot_in_memory(
@@ -74,10 +83,12 @@ def record_from_memory(
     rows: Sequence[Mapping[str, float]],
     first_snapshot: Snapshot,
     last_snapshot: Snapshot,
+    frames: tuple[Snapshot, ...] = (),
 ) -> RunRecord:
     """The record of a run that has just finished, from the driver's memory."""
     encoded = json.loads(json.dumps(dict(summary), default=json_default))
-    return RunRecord(scenario, encoded, series_arrays(rows), first_snapshot, last_snapshot)
+    series = series_arrays(rows)
+    return RunRecord(scenario, encoded, series, first_snapshot, last_snapshot, frames)
 
 
 def read_snapshot(path: Any) -> Snapshot:
@@ -94,12 +105,24 @@ def read_snapshot(path: Any) -> Snapshot:
     return Snapshot(float(attrs["time_s"]), coords, fields, attrs)
 
 
-def read_run_record(folder: RunFolder) -> RunRecord:
-    """The record of the run in ``folder``, from its files alone (finished or partial)."""
+def read_run_record(folder: RunFolder, figure_frame: FigureFrame | None = None) -> RunRecord:
+    """The record of the run in ``folder``, from its files alone (finished or partial);
+    with ``figure_frame``, its frames from every snapshot (each read once)."""
     paths = folder.snapshot_paths()
     if not paths:
         raise FileNotFoundError(f"{folder.path}: no snapshot in fields/ to draw from")
-    first = read_snapshot(paths[0])
-    last = first if len(paths) == 1 else read_snapshot(paths[-1])
+    frames: list[Snapshot] = []
+    if figure_frame is None:
+        first = read_snapshot(paths[0])
+        last = first if len(paths) == 1 else read_snapshot(paths[-1])
+    else:
+        for k, path in enumerate(paths):
+            snapshot = read_snapshot(path)
+            first = snapshot if k == 0 else first
+            last = snapshot
+            frame = figure_frame(snapshot)
+            if frame is not None:
+                frames.append(frame)
     scenario = str(folder.read_meta()["scenario"])
-    return RunRecord(scenario, folder.read_summary(), folder.read_series(), first, last)
+    summary, series = folder.read_summary(), folder.read_series()
+    return RunRecord(scenario, summary, series, first, last, tuple(frames))

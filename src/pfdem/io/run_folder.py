@@ -5,7 +5,8 @@
     summary.json     scalar results in SI, keys carry units (``rate_m_per_s``)
     series.csv       time series, one row per output time, SI column names with units
     fields/          netCDF snapshots (``snapshot_0000.nc`` ..., CF time coordinate ``time``),
-                     VTK image data (.vti) and their ParaView index ``snapshots.pvd``
+                     VTK image data (.vti) and their ParaView index ``snapshots.pvd``, and
+                     the scenario's own VTK series (:mod:`pfdem.io.vtk_series`)
     checkpoint.npz   last checkpoint (state of the model and of the driver)
     figures/         the scenario's figures (:mod:`pfdem.io.run_data`: drawn from memory at the
                      end of a run, redrawn from the files above by ``pfdem plot``)
@@ -25,7 +26,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
-from xml.etree import ElementTree
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +38,7 @@ from pfdem.io.atomic import (
     write_text,
     write_with,
 )
+from pfdem.io.vtk_series import FIELD_SERIES, ExtraVtkWriter, write_extra_vtk, write_image_vtk
 
 CONFIG_FILE = "config.toml"
 META_FILE = "meta.json"
@@ -46,7 +47,7 @@ SERIES_FILE = "series.csv"
 CHECKPOINT_FILE = "checkpoint.npz"
 FIELDS_DIR = "fields"
 FIGURES_DIR = "figures"
-PVD_FILE = "snapshots.pvd"
+PVD_FILE = f"{FIELD_SERIES}.pvd"
 """ParaView collection of the VTK snapshots with their simulated times (in ``fields/``)."""
 TIME_COORD = "time"
 """The snapshots' CF time coordinate (length 1, seconds): ``xr.open_mfdataset(paths,
@@ -200,7 +201,10 @@ class RunFolder:
         fields: Mapping[str, FieldSpec],
         attrs: Mapping[str, Any],
         vtk: bool,
+        extra_vtk: ExtraVtkWriter | None = None,
     ) -> None:
+        """Write ``fields/snapshot_NNNN.nc``; with ``vtk`` also its VTK image data and the
+        scenario's ``extra_vtk`` series, each indexed in its .pvd (:mod:`pfdem.io.vtk_series`)."""
         time_attrs = {
             "units": "s",
             "standard_name": "time",
@@ -217,7 +221,7 @@ class RunFolder:
         with atomic_path(self.snapshot_path(index)) as tmp:
             write_netcdf(tmp, variables, snapshot_global_attrs(index, time_s, attrs))
         if vtk:
-            self._write_vtk(index, time_s, coords, fields)
+            self._write_vtk(index, time_s, coords, fields, extra_vtk)
 
     def _write_vtk(
         self,
@@ -225,15 +229,8 @@ class RunFolder:
         time_s: float,
         coords: Mapping[str, NDArray[np.float64]],
         fields: Mapping[str, FieldSpec],
+        extra_vtk: ExtraVtkWriter | None,
     ) -> None:
-        from pyevtk.hl import imageToVTK
-
-        spatial = [v for k, v in coords.items() if k != "phase"]
-        spacing = [float(v[1] - v[0]) if v.size > 1 else 1.0 for v in spatial]
-        origin = [float(v[0] - s / 2) for v, s in zip(spatial, spacing, strict=True)]
-        while len(spacing) < 3:
-            spacing.append(spacing[0])
-            origin.append(0.0)
         cell_data: dict[str, NDArray[np.float64]] = {}
         for name, spec in fields.items():
             if spec.dims[0] == "phase":
@@ -241,41 +238,10 @@ class RunFolder:
                     cell_data[f"{name}_{j}"] = _as_3d(spec.values[j])
             else:
                 cell_data[name] = _as_3d(spec.values)
-        target = self.snapshot_path(index, ".vti")
-        with atomic_path(target) as tmp:
-            written = imageToVTK(
-                str(tmp),
-                origin=tuple(origin),
-                spacing=tuple(spacing),
-                cellData=cell_data,
-            )
-            Path(written).replace(tmp)
-        self._update_pvd(index, time_s, target.name)
-
-    def _update_pvd(self, index: int, time_s: float, name: str) -> None:
-        """Keep ``fields/snapshots.pvd`` (ParaView's time-series index) in step: entries of
-        snapshots ``< index`` are kept (a resumed run rewrites the later ones)."""
-        entries: list[tuple[float, str]] = []
-        pvd = self.path / FIELDS_DIR / PVD_FILE
-        if pvd.is_file():
-            try:
-                root = ElementTree.parse(pvd).getroot()
-                for item in root.iter("DataSet"):
-                    file = item.get("file", "")
-                    if file != name and file < name:
-                        entries.append((float(item.get("timestep", "nan")), file))
-            except (ElementTree.ParseError, ValueError):
-                entries = []
-        entries.append((float(time_s), name))
-        lines = [
-            '<?xml version="1.0"?>',
-            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
-            "  <Collection>",
-            *(f'    <DataSet timestep="{t!r}" part="0" file="{f}"/>' for t, f in entries),
-            "  </Collection>",
-            "</VTKFile>",
-        ]
-        write_text(pvd, "\n".join(lines) + "\n")
+        folder = self.path / FIELDS_DIR
+        write_image_vtk(folder, index, time_s, coords, cell_data)
+        if extra_vtk is not None:
+            write_extra_vtk(folder, index, time_s, extra_vtk)
 
     # -- checkpoints ------------------------------------------------------------------------
     def write_checkpoint(self, state: Mapping[str, Any]) -> None:

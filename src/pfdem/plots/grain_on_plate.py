@@ -1,4 +1,6 @@
-"""Figures of a grain-on-plate run (paper §3), drawn from its run folder only.
+"""Figures of a grain-on-plate run (paper §3), drawn from its
+:class:`~pfdem.io.run_data.RunRecord` (read from the run folder, or handed over from memory at
+the end of the run).
 
 - ``strain.png``: ε(t) with the Spiers fit ε = ((n+1) k t)^{1/(n+1)};
 - ``activity_vs_strain.png``: solid activity in the contact vs strain;
@@ -8,39 +10,52 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
-from pfdem.io.run_folder import FIGURES_DIR, RunFolder
+from pfdem.io.run_data import RunRecord, Snapshot
 from pfdem.plots.style import new_figure, save
 
+if TYPE_CHECKING:
+    import xarray as xr
+
 DAY = 86400.0
+Section = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str, str]
 
 
-def meridian_section(
-    ds: xr.Dataset,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str, str]:
+def meridian_section(ds: xr.Dataset) -> Section:
+    """:func:`snapshot_section` of a snapshot opened with xarray."""
+    names = ("r_m", "z_m", "x_m", "y_m", "eta", "plate")
+    return _section({k: ds[k].values for k in names if k in ds.coords or k in ds})
+
+
+def snapshot_section(snapshot: Snapshot) -> Section:
     """x, y [µm], the grain's η, the plate mask and the axis labels of a snapshot.
 
     A sphere's (r, z) fields are mirrored about the axis r = 0, so the section through the
     axis is drawn (−R … R); a plane run is returned as it is.
     """
-    eta, plate = ds["eta"].values[0], ds["plate"].values
-    if "r_m" in ds.coords or "r_m" in ds:
-        r, z = ds["r_m"].values * 1e6, ds["z_m"].values * 1e6
+    return _section({**snapshot.coords, **snapshot.fields})
+
+
+def _section(ds: Mapping[str, Any]) -> Section:
+    eta, plate = ds["eta"][0], ds["plate"]
+    if "r_m" in ds:
+        r, z = ds["r_m"] * 1e6, ds["z_m"] * 1e6
         x = np.concatenate([-r[::-1], r])
         eta = np.concatenate([eta[::-1], eta], axis=0)
         plate = np.concatenate([plate[::-1], plate], axis=0)
         return x, z, eta, plate, "r [µm] (mirrored about the axis)", "z [µm]"
-    return ds["x_m"].values * 1e6, ds["y_m"].values * 1e6, eta, plate, "x [µm]", "y [µm]"
+    return ds["x_m"] * 1e6, ds["y_m"] * 1e6, eta, plate, "x [µm]", "y [µm]"
 
 
-def draw(run_dir: Path) -> list[Path]:
-    folder = RunFolder(run_dir)
-    series, summary = folder.read_series(), folder.read_summary()
-    out = run_dir / FIGURES_DIR
+def draw(record: RunRecord, out: Path) -> list[Path]:
+    """Write strain.png, activity_vs_strain.png, pore_concentration.png and grain_shape.png
+    into ``out``."""
+    series, summary = record.series, record.summary
     t = series["time_s"]
     written = []
 
@@ -75,23 +90,15 @@ def draw(run_dir: Path) -> list[Path]:
     ax.set_ylabel("mean pore (c − c_eq)/c_eq [%]")
     written.append(save(fig, out / "pore_concentration.png"))
 
-    snapshots = folder.snapshot_paths()
     fig, axes = new_figure(width=4.5, height=4.5)
     ax = axes[0][0]
-    for path, style in ((snapshots[0], "--"), (snapshots[-1], "-")):
-        with xr.open_dataset(path) as ds:
-            x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
-            ax.contour(
-                x,
-                y,
-                eta.T,
-                levels=[0.5],
-                linestyles=style,
-                colors="k" if style == "-" else "0.5",
-            )
-            plate_top = y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2
-            label = f"t = {ds.attrs['time_s'] / DAY:.3g} day"
-            ax.plot([], [], style, color="k" if style == "-" else "0.5", label=label)
+    for snapshot, style in ((record.first_snapshot, "--"), (record.last_snapshot, "-")):
+        x, y, eta, plate, xlabel, ylabel = snapshot_section(snapshot)
+        colour = "k" if style == "-" else "0.5"
+        ax.contour(x, y, eta.T, levels=[0.5], linestyles=style, colors=colour)
+        plate_top = y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2
+        label = f"t = {snapshot.time_s / DAY:.3g} day"
+        ax.plot([], [], style, color=colour, label=label)
     ax.axhspan(y[0], plate_top, color="tab:blue", alpha=0.15, lw=0, label="plate")
     ax.set_aspect("equal")
     ax.set_xlabel(xlabel)

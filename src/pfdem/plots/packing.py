@@ -1,4 +1,5 @@
-"""Figures of a packing run (issue 9), drawn from its run folder only.
+"""Figures of a packing run (issue 9), drawn from its :class:`~pfdem.io.run_data.RunRecord`
+(read from the run folder, or handed over from memory at the end of the run).
 
 - ``axial_strain.png``: axial strain ε(t) with the Spiers fit ε = ((n+1) k t)^{1/(n+1)};
 - ``porosity.png``: porosity vs time;
@@ -9,12 +10,12 @@
   the contact network (force chains) of the last snapshot;
 - ``movie.gif``: Σ η with the contact network, and c, of every snapshot (Pillow writer).
 
-The contact network is drawn from the DEM state stored in each snapshot
+The movie is drawn from the record's frames (:func:`figure_frame`: Σ η, c and the DEM state
+of every snapshot). The contact network is drawn from the DEM state stored in each snapshot
 (:mod:`pfdem.scenarios.packing.dem_series`): one segment per contact, grain centroid →
 contact point → other grain's centroid (a wall contact: grain centroid → contact point), its
-width proportional to the normal force (the largest of the run: 4 pt). With
-``output.vtk = true`` the same states are also written as a DEM VTK time series
-(``fields/dem_*.vtu``, ``dem_bodies.pvd``, ``dem_contacts.pvd``).
+width proportional to the normal force (the largest of the run: 4 pt). The DEM VTK series
+(``fields/dem_bodies.pvd`` ...) is written by the run itself, at each snapshot.
 """
 
 from __future__ import annotations
@@ -23,12 +24,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import xarray as xr
 
 from pfdem.dem import DEMFrame
-from pfdem.io.run_folder import CONFIG_FILE, FIGURES_DIR, RunFolder
+from pfdem.io.run_data import RunRecord
 from pfdem.plots.style import new_figure, save
-from pfdem.scenarios.packing.dem_series import read_dem_frames, write_dem_series
+from pfdem.scenarios.packing.dem_series import dem_frame_of
+from pfdem.scenarios.packing.dem_series import movie_frame as figure_frame
+
+__all__ = ["draw", "figure_frame", "network_segments"]
 
 DAY = 86400.0
 
@@ -67,31 +70,17 @@ def _widths(forces: Any, largest: float) -> Any:
     return 0.3 + 3.7 * np.asarray(forces) / largest if largest > 0 else np.ones(len(forces))
 
 
-def _vtk_wanted(run_dir: Path) -> bool:
-    import tomllib
-
-    path = run_dir / CONFIG_FILE
-    if not path.is_file():
-        return False
-    return bool(tomllib.loads(path.read_text()).get("output", {}).get("vtk", True))
-
-
-def _movie(folder: RunFolder, path: Path) -> Path | None:
+def _movie(record: RunRecord, path: Path) -> Path | None:
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
-
-    snapshots = folder.snapshot_paths()
-    if not snapshots:
-        return None
     from matplotlib.collections import LineCollection
 
-    dem = {t: (n, f) for t, n, f in read_dem_frames(folder.path)}
+    if not record.frames:
+        return None
     frames = []
-    for p in snapshots:
-        with xr.open_dataset(p) as ds:
-            eta = ds["eta"].values.sum(axis=0).T
-            x, y = ds["x_m"].values * 1e6, ds["y_m"].values * 1e6
-            frames.append((ds.attrs.get("time_s", 0.0), eta, ds["c"].values.T, x, y))
+    for snap in record.frames:
+        x, y = snap.coords["x_m"] * 1e6, snap.coords["y_m"] * 1e6
+        frames.append((snap.time_s, snap.fields["eta_sum"].T, snap.fields["c"].T, x, y))
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(8, 4))
     _, eta, c, x, y = frames[0]
     ext = (x[0], x[-1], y[0], y[-1])
@@ -101,9 +90,9 @@ def _movie(folder: RunFolder, path: Path) -> Path | None:
     im1 = a1.imshow(c, origin="lower", extent=ext, vmin=lo, vmax=hi, cmap="viridis")
     fig.colorbar(im1, ax=a1, label="c [mol/m³]")
     networks = []
-    for t, *_ in frames:
-        n_grains, frame = dem.get(t, (0, None))
-        networks.append(network_segments(frame, n_grains) if frame is not None else ([], []))
+    for snap in record.frames:
+        dem = dem_frame_of(snap.attrs)
+        networks.append(network_segments(dem[1], dem[0]) if dem is not None else ([], []))
     largest = max((float(np.max(f)) for _, f in networks if len(f)), default=0.0)
     lines = LineCollection([], colors="tab:red", alpha=0.8)
     a0.add_collection(lines)
@@ -134,10 +123,9 @@ def _movie(folder: RunFolder, path: Path) -> Path | None:
     return path
 
 
-def draw(run_dir: Path) -> list[Path]:
-    folder = RunFolder(run_dir)
-    series, summary = folder.read_series(), folder.read_summary()
-    out = run_dir / FIGURES_DIR
+def draw(record: RunRecord, out: Path) -> list[Path]:
+    """Write the figures and the movie of the module doc into ``out``."""
+    series, summary = record.series, record.summary
     t = series["time_s"]
     written = []
 
@@ -176,37 +164,32 @@ def draw(run_dir: Path) -> list[Path]:
     twin.set_ylabel("mean pore (c − c_eq)/c_eq [%] (dashed)")
     written.append(save(fig, out / "coordination.png"))
 
-    snapshots = folder.snapshot_paths()
-    if snapshots:
-        fig, axes = new_figure(width=4.5, height=4.5)
-        ax = axes[0][0]
-        for path, colour in ((snapshots[0], "0.6"), (snapshots[-1], "k")):
-            with xr.open_dataset(path) as ds:
-                x, y = ds["x_m"].values * 1e6, ds["y_m"].values * 1e6
-                for eta_k in ds["eta"].values:  # one order parameter: separate grains
-                    if eta_k.max() > 0.5:
-                        ax.contour(x, y, eta_k.T, levels=[0.5], colors=colour, linewidths=0.8)
-                walls = ds["walls"].values.T
-                ax.plot([], [], color=colour, label=f"t = {ds.attrs['time_s'] / DAY:.3g} day")
-        ax.contourf(x, y, walls, levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.2)
-        dem = read_dem_frames(run_dir)
-        if dem:
-            from matplotlib.collections import LineCollection
+    fig, axes = new_figure(width=4.5, height=4.5)
+    ax = axes[0][0]
+    for snap, colour in ((record.first_snapshot, "0.6"), (record.last_snapshot, "k")):
+        x, y = snap.coords["x_m"] * 1e6, snap.coords["y_m"] * 1e6
+        for eta_k in snap.fields["eta"]:  # one order parameter: separate grains
+            if eta_k.max() > 0.5:
+                ax.contour(x, y, eta_k.T, levels=[0.5], colors=colour, linewidths=0.8)
+        walls = snap.fields["walls"].T
+        ax.plot([], [], color=colour, label=f"t = {snap.time_s / DAY:.3g} day")
+    ax.contourf(x, y, walls, levels=[0.5, 1.5], colors=["tab:blue"], alpha=0.2)
+    dem = dem_frame_of(record.last_snapshot.attrs)
+    if dem is not None:
+        from matplotlib.collections import LineCollection
 
-            _, n_grains, frame = dem[-1]
-            segments, forces = network_segments(frame, n_grains)
-            largest = float(np.max(forces)) if len(forces) else 0.0
-            ax.add_collection(LineCollection(segments, colors="tab:red",
-                                             linewidths=_widths(forces, largest)))  # fmt: skip
-            ax.plot([], [], color="tab:red", label="contact network (last, width ∝ F_n)")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [µm]")
-        ax.set_ylabel("y [µm]")
-        ax.legend(loc="upper right", fontsize=8)
-        written.append(save(fig, out / "packing.png"))
-        movie = _movie(folder, out / "movie.gif")
-        if movie is not None:
-            written.append(movie)
-    if _vtk_wanted(run_dir):
-        written += write_dem_series(run_dir)
+        n_grains, frame = dem
+        segments, forces = network_segments(frame, n_grains)
+        largest = float(np.max(forces)) if len(forces) else 0.0
+        ax.add_collection(LineCollection(segments, colors="tab:red",
+                                         linewidths=_widths(forces, largest)))  # fmt: skip
+        ax.plot([], [], color="tab:red", label="contact network (last, width ∝ F_n)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [µm]")
+    ax.set_ylabel("y [µm]")
+    ax.legend(loc="upper right", fontsize=8)
+    written.append(save(fig, out / "packing.png"))
+    movie = _movie(record, out / "movie.gif")
+    if movie is not None:
+        written.append(movie)
     return written

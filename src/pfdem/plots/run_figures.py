@@ -7,8 +7,9 @@ at the end of a run the driver hands over the record it holds in memory
 running) is drawn from what its folder has (its series so far, its snapshots), and every
 figure says so in a red banner.
 
-The modules in ``_FOLDER_ONLY`` still take the run folder (``draw(run_dir)``) and read it
-themselves, also at the end of a run.
+A figure module whose figures need every snapshot (the packing's movie) names the reduction
+it needs of each as its ``figure_frame`` (the function its scenario's
+:meth:`~pfdem.scenarios.base.Scenario.figure_frame` applies in memory).
 """
 
 from __future__ import annotations
@@ -32,7 +33,6 @@ _FIGURE_MODULES = {
     "packing": "pfdem.plots.packing",
     "planar_front": "pfdem.plots.planar_front",
 }
-_FOLDER_ONLY = frozenset({"grain_on_plate", "packing"})
 
 
 def _figure_module(scenario: str) -> ModuleType:
@@ -53,19 +53,16 @@ def redraw_run(run_dir: str | Path) -> list[Path]:
     note = partial_note(folder)
     if note:
         log.warning("%s: %s", run_dir, note)
+    record = read_run_record(folder, getattr(module, "figure_frame", None))
     with figure_note(note):
-        if scenario in _FOLDER_ONLY:
-            written: list[Path] = module.draw(run_dir)
-        else:
-            written = module.draw(read_run_record(folder), out)
+        written: list[Path] = module.draw(record, out)
     return written
 
 
 def draw_finished_run(run_dir: str | Path, record: RunRecord | None) -> list[Path]:
     """Draw the figures of the run that has just finished in ``run_dir`` from ``record``
-    (its results in memory); from the folder when there is none (a resumed run) or the
-    scenario's figures read the folder themselves."""
-    if record is None or record.scenario in _FOLDER_ONLY:
+    (its results in memory); from the folder when there is none (a resumed run)."""
+    if record is None:
         return redraw_run(run_dir)
     out = Path(run_dir) / FIGURES_DIR
     out.mkdir(exist_ok=True)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.config import Config, Section
+from pfdem.io.run_data import Snapshot
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.model import PhaseFieldModel
 from pfdem.units import Scaling
@@ -80,6 +82,27 @@ class Scenario(ABC):
 
     def snapshot_attrs(self) -> Mapping[str, Any]:
         return {"scenario": self.name, "geometry": self.model.grid.geometry}
+
+    @staticmethod
+    def figure_frame(snapshot: Snapshot) -> Snapshot | None:
+        """What the run's figures need of every snapshot (e.g. a movie's frame), reduced from
+        it; None (the default, for every snapshot): they need only the first and the last.
+
+        The driver keeps it for each snapshot it writes (:attr:`RunRecord.frames
+        <pfdem.io.run_data.RunRecord.frames>`); the scenario's figure module applies the same
+        function to each snapshot of the folder for ``pfdem plot`` (its ``figure_frame``).
+        """
+        return None
+
+    def write_extra_vtk(self, stem: Path) -> dict[str, Path]:
+        """Write this snapshot's own VTK datasets (beyond the fields' image data) as files
+        named ``stem.name`` + any suffix; return them by series name.
+
+        Called at every snapshot of a run with ``output.vtk`` (:mod:`pfdem.io.vtk_series`):
+        the run folder moves each file onto ``fields/<series>_NNNN<suffix>`` and indexes it
+        in ``fields/<series>.pvd``. Default: none.
+        """
+        return {}
 
     # -- checkpoints ------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:

@@ -22,12 +22,20 @@ CASES = {
         "output.snapshot_interval_s=43200",
     ],
     "indentation": ["run.end_time_s=5400", "output.snapshot_interval_s=1800", "output.vtk=false"],
+    "grain_on_plate": ["run.end_time_s=43200", "output.vtk=false"],
+    "packing": ["run.end_time_s=17280", "output.snapshot_interval_s=8640", "output.vtk=false"],
 }
+
+
+def _assert_same_attrs(a, b):  # type: ignore[no-untyped-def]
+    assert sorted(a) == sorted(b)
+    for name in a:  # the packing's DEM state is stored as array attributes
+        np.testing.assert_array_equal(np.asarray(a[name]), np.asarray(b[name]), err_msg=name)
 
 
 def _assert_same_snapshot(a: Snapshot, b: Snapshot) -> None:
     assert a.time_s == b.time_s
-    assert a.attrs == b.attrs
+    _assert_same_attrs(a.attrs, b.attrs)
     for ours, theirs in ((a.coords, b.coords), (a.fields, b.fields)):
         assert list(ours) == list(theirs)
         for name in ours:
@@ -42,6 +50,9 @@ def _assert_same_record(a: RunRecord, b: RunRecord) -> None:
         np.testing.assert_array_equal(a.series[name], b.series[name], err_msg=name)
     _assert_same_snapshot(a.first_snapshot, b.first_snapshot)
     _assert_same_snapshot(a.last_snapshot, b.last_snapshot)
+    assert len(a.frames) == len(b.frames)
+    for ours, theirs in zip(a.frames, b.frames, strict=True):
+        _assert_same_snapshot(ours, theirs)
 
 
 @pytest.mark.parametrize("scenario", list(CASES))
@@ -70,4 +81,8 @@ def test_figures_from_memory_equal_figures_from_the_folder(tmp_path, monkeypatch
     assert sorted(p.name for p in written) == sorted(from_memory)
     for path in written:
         assert path.read_bytes() == from_memory[path.name], path.name
-    _assert_same_record(records[0], read_run_record(RunFolder(out)))
+    frame = getattr(run_figures._figure_module(scenario), "figure_frame", None)
+    from_folder = read_run_record(RunFolder(out), frame)
+    _assert_same_record(records[0], from_folder)
+    if scenario == "packing":  # the movie's frames: every snapshot, reduced
+        assert len(from_folder.frames) == len(RunFolder(out).snapshot_paths()) == 3

@@ -232,7 +232,7 @@ def test_dem_vtk_series_at_the_snapshot_times(examples_dir, tmp_path):
         assert times[0] == 0.0 and times[-1] == pytest.approx(17280.0) and len(times) == 3
         for e in entries:
             assert (out / "fields" / str(e.get("file"))).is_file()
-    text = (out / "fields" / "dem_0002_bodies.vtu").read_text(errors="replace")
+    text = (out / "fields" / "dem_bodies_0002.vtu").read_text(errors="replace")
     assert 'NumberOfCells="16"' in text  # 12 grains and 4 walls
     assert (out / "figures" / "movie.gif").is_file()
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -37,12 +38,14 @@ from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.dem import DEMFrame, Polygon
 from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
+from pfdem.io.run_data import Snapshot
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.packing.box import grain_pad, grid_shape, wall_cells
 from pfdem.scenarios.packing.config import PackingSection
+from pfdem.scenarios.packing.dem_series import movie_frame, write_dem_vtk_series
 from pfdem.scenarios.packing.grains import contact_law, load_grains
 from pfdem.scenarios.packing.phase_maps import (
     GrainBoxes,
@@ -430,6 +433,15 @@ class Packing(Scenario):
             **self.model_fields(dims, "grains (shared order parameters)"),
             "walls": FieldSpec(walls.astype(float), dims, "1", "walls, floor and piston"),
         }
+
+    @staticmethod
+    def figure_frame(snapshot: Snapshot) -> Snapshot | None:
+        """Σ η, c and the DEM state of every snapshot, for the movie (:func:`movie_frame`)."""
+        return movie_frame(snapshot)
+
+    def write_extra_vtk(self, stem: Path) -> dict[str, Path]:
+        """The DEM bodies and contact network of the last coupling (:mod:`.dem_series`)."""
+        return {} if self.dem_frame is None else write_dem_vtk_series(self.dem_frame, stem)
 
     def snapshot_attrs(self) -> Mapping[str, Any]:
         """The base attributes and the DEM state of the last coupling as ``dem_*`` arrays
