@@ -3,9 +3,10 @@
 ``Simulation(scenario, folder, ...)`` owns the loop. Each step it asks the model for a step
 (shortened only to land on the end time), runs the scenario's hooks, checks the state is
 finite and bounded (the NaN/blow-up check), then fires the schedules: series rows, netCDF
-snapshots and checkpoints, each on a :class:`TimeSchedule` in simulated time. Outputs are
-taken at the first step at or after each scheduled time, which keeps the step (and so the
-implicit solver's factorisation) unchanged.
+snapshots (with the VTK series of the fields and the scenario's own,
+:meth:`Scenario.write_extra_vtk`) and checkpoints, each on a :class:`TimeSchedule` in
+simulated time. Outputs are taken at the first step at or after each scheduled time, which
+keeps the step (and so the implicit solver's factorisation) unchanged.
 
 A checkpoint holds the scenario's state and the driver's (time, steps, schedules, series rows
 so far, initial mass), so a resumed run takes exactly the steps the uninterrupted one would.

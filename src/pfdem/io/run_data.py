@@ -66,7 +66,10 @@ def snapshot_in_memory(
         float(time_s),
         {k: np.array(v, dtype=float) for k, v in coords.items()},
         {k: np.array(spec.values, dtype=float) for k, spec in fields.items()},
-        snapshot_global_attrs(index, time_s, attrs),
+        {
+            k: np.array(v) if isinstance(v, np.ndarray) else v
+            for k, v in snapshot_global_attrs(index, time_s, attrs).items()
+        },
     )
 
 
