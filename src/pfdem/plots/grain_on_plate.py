@@ -1,4 +1,6 @@
-"""Figures of a grain-on-plate run (paper §3), drawn from its run folder only.
+"""Figures of a grain-on-plate run (paper §3), drawn from its
+:class:`~pfdem.io.run_data.RunRecord` (read from the run folder, or handed over from memory at
+the end of the run).
 
 - ``strain.png``: ε(t) with the Spiers fit ε = ((n+1) k t)^{1/(n+1)};
 - ``activity_vs_strain.png``: solid activity in the contact vs strain;
@@ -10,46 +12,58 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
-from pfdem.io.run_folder import FIGURES_DIR, RunFolder
+from pfdem.io.run_data import RunRecord, Snapshot
 from pfdem.plots.style import new_figure, save
 
+if TYPE_CHECKING:
+    import xarray as xr
+
 DAY = 86400.0
+Section = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str, str]
 
 
-def meridian_section(
-    ds: xr.Dataset,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str, str]:
+def meridian_section(ds: xr.Dataset) -> Section:
+    """:func:`snapshot_section` of a snapshot opened with xarray."""
+    names = ("r_m", "z_m", "x_m", "y_m", "eta", "plate")
+    return _section({k: ds[k].values for k in names if k in ds.coords or k in ds})
+
+
+def snapshot_section(snapshot: Snapshot) -> Section:
     """x, y [µm], the grain's η, the plate mask and the axis labels of a snapshot.
 
     A sphere's (r, z) fields are mirrored about the axis r = 0, so the section through the
     axis is drawn (−R … R); a plane run is returned as it is.
     """
-    eta, plate = ds["eta"].values[0], ds["plate"].values
-    if "r_m" in ds.coords or "r_m" in ds:
-        r, z = ds["r_m"].values * 1e6, ds["z_m"].values * 1e6
+    return _section({**snapshot.coords, **snapshot.fields})
+
+
+def _section(ds: Mapping[str, Any]) -> Section:
+    eta, plate = ds["eta"][0], ds["plate"]
+    if "r_m" in ds:
+        r, z = ds["r_m"] * 1e6, ds["z_m"] * 1e6
         x = np.concatenate([-r[::-1], r])
         eta = np.concatenate([eta[::-1], eta], axis=0)
         plate = np.concatenate([plate[::-1], plate], axis=0)
         return x, z, eta, plate, "r [µm] (mirrored about the axis)", "z [µm]"
-    return ds["x_m"].values * 1e6, ds["y_m"].values * 1e6, eta, plate, "x [µm]", "y [µm]"
+    return ds["x_m"] * 1e6, ds["y_m"] * 1e6, eta, plate, "x [µm]", "y [µm]"
 
 
 def draw_shape(
-    ax: Any, path: Path, style: str, colour: str, label: str, hatch: bool
+    ax: Any, section: Section, style: str, colour: str, label: str, hatch: bool
 ) -> tuple[str, str, float, float]:
     """Draw a snapshot's grain outline (η = ½) above the plate, and hatch the overlap.
 
+    ``section`` is :func:`snapshot_section` (or :func:`meridian_section`) of the snapshot.
     Returns the axis labels, the plate top and the lowest y [µm].
     """
-    with xr.open_dataset(path) as ds:
-        x, y, eta, plate, xlabel, ylabel = meridian_section(ds)
-        plate = plate.astype(bool)
+    x, y, eta, plate, xlabel, ylabel = section
+    plate = plate.astype(bool)
     plate_top = float(y[int(plate[0].sum()) - 1] + (y[1] - y[0]) / 2)
     above = np.where(plate, np.nan, eta)
     ax.contour(x, y, above.T, levels=[0.5], linestyles=style, colors=colour)
@@ -61,10 +75,10 @@ def draw_shape(
     return xlabel, ylabel, plate_top, float(y[0])
 
 
-def draw(run_dir: Path) -> list[Path]:
-    folder = RunFolder(run_dir)
-    series, summary = folder.read_series(), folder.read_summary()
-    out = run_dir / FIGURES_DIR
+def draw(record: RunRecord, out: Path) -> list[Path]:
+    """Write strain.png, activity_vs_strain.png, pore_concentration.png and grain_shape.png
+    into ``out``."""
+    series, summary = record.series, record.summary
     t = series["time_s"]
     written = []
 
@@ -99,13 +113,16 @@ def draw(run_dir: Path) -> list[Path]:
     ax.set_ylabel("mean pore (c − c_eq)/c_eq [%]")
     written.append(save(fig, out / "pore_concentration.png"))
 
-    snapshots = folder.snapshot_paths()
     fig, axes = new_figure(width=4.5, height=4.5)
     ax = axes[0][0]
-    for path, style, colour in ((snapshots[0], "--", "0.5"), (snapshots[-1], "-", "k")):
-        with xr.open_dataset(path) as ds:
-            label = f"t = {ds.attrs['time_s'] / DAY:.3g} day"
-        xlabel, ylabel, plate_top, y0 = draw_shape(ax, path, style, colour, label, style == "-")
+    for snapshot, style, colour in (
+        (record.first_snapshot, "--", "0.5"),
+        (record.last_snapshot, "-", "k"),
+    ):
+        label = f"t = {snapshot.time_s / DAY:.3g} day"
+        xlabel, ylabel, plate_top, y0 = draw_shape(
+            ax, snapshot_section(snapshot), style, colour, label, style == "-"
+        )
     ax.axhspan(y0, plate_top, color="tab:blue", alpha=0.15, lw=0, label="plate")
     ax.fill_between([], [], hatch="////", facecolor="none", label="overlap (dissolving contact)")
     ax.set_aspect("equal")

@@ -27,7 +27,7 @@ import xarray as xr
 from numpy.typing import NDArray
 
 from pfdem.io.run_folder import RunFolder
-from pfdem.plots.grain_on_plate import draw_shape
+from pfdem.plots.grain_on_plate import Section, draw_shape, meridian_section
 from pfdem.plots.style import new_figure, save
 
 DAY = 86400.0
@@ -188,6 +188,11 @@ def snapshot_at_strain(case: CaseRun, strain: float) -> Path:
     return paths[int(np.argmin(np.abs(eps - strain)))]
 
 
+def _section(path: Path) -> Section:
+    with xr.open_dataset(path) as ds:
+        return meridian_section(ds)
+
+
 def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
     members = _by_group(cases)[cases[0].group]
     if len(members) < 2:
@@ -198,10 +203,10 @@ def draw_shapes(cases: list[CaseRun], path: Path) -> Path | None:
     for ax, case in zip(axes[0], (slow, fast), strict=True):
         start = case.folder.snapshot_paths()[0]
         later = snapshot_at_strain(case, common)
-        draw_shape(ax, start, "--", "0.5", "start", hatch=False)
+        draw_shape(ax, _section(start), "--", "0.5", "start", hatch=False)
         eps = float(np.interp(_time(later), case.series["time_s"], case.series["strain"]))
         xlabel, ylabel, plate_top, y0 = draw_shape(
-            ax, later, "-", "k", f"ε = {100 * eps:.1f} %", hatch=True
+            ax, _section(later), "-", "k", f"ε = {100 * eps:.1f} %", hatch=True
         )
         ax.axhspan(y0, plate_top, color="tab:blue", alpha=0.12, lw=0, label="plate")
         ax.fill_between(

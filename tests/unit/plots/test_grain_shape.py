@@ -6,7 +6,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-from pfdem.plots.grain_on_plate import draw_shape
+from pfdem.plots.grain_on_plate import draw_shape, meridian_section
 
 
 def _snapshot(path, depth_um: float = 6.0) -> float:
@@ -30,7 +30,9 @@ def test_outline_stays_above_the_plate_and_the_overlap_is_hatched(tmp_path):
     path = tmp_path / "snapshot.nc"
     plate_top = _snapshot(path)
     ax = Figure().add_subplot()
-    _, _, top, y0 = draw_shape(ax, path, "-", "k", "t = 0", hatch=True)
+    with xr.open_dataset(path) as ds:
+        section = meridian_section(ds)
+    _, _, top, y0 = draw_shape(ax, section, "-", "k", "t = 0", hatch=True)
     assert top == plate_top and y0 == 0.5
     outline, overlap = ax.collections[0], ax.collections[1]
     vertices = np.concatenate([p.vertices for p in outline.get_paths() if len(p.vertices)])
