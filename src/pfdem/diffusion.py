@@ -238,66 +238,77 @@ class DirectLUSolver(DiffusionSolver):
 
 
 class AMGSolver(DiffusionSolver):
-    """Ruge-Stüben AMG (pyamg) as preconditioner of conjugate gradients."""
+    """Smoothed-aggregation AMG V-cycle as preconditioner of conjugate gradients.
+
+    The hierarchy (:class:`pfdem.multigrid.VCyclePreconditioner`) is built once per step size
+    and reused. CG stops when its error bound is below ``tolerance`` times the step's diffusive
+    change (:func:`pfdem.multigrid.conjugate_gradient`); it starts from ``u⁰ + Δs`` plus the
+    previous step's diffusive change (a warm start: in a time loop that change varies slowly,
+    and one V-cycle per step is usually enough). The warm start is only a guess: the rule does
+    not depend on it. The balance is then made exact (the shortfall of ``Σ m x`` against
+    ``Σ b`` is spread uniformly over the system), so ``Σ V u`` is conserved to round-off
+    whatever the tolerance.
+    """
 
     name = "amg"
+    max_iterations: ClassVar[int] = 500
 
-    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-8) -> None:
+    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-5) -> None:
         super().__init__(grid, theta)
+        if not 0.0 < tolerance < 1.0:
+            raise ValueError(f"AMG tolerance must be in (0, 1), got {tolerance}")
         self.tolerance = tolerance
         self.last_iterations = 0
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
-        import pyamg
+        from pfdem.multigrid import VCyclePreconditioner
 
-        hierarchy = pyamg.ruge_stuben_solver(system)
-        return system, hierarchy.aspreconditioner(cycle="V")
+        # the last diffusive change of the plain (False) and reactive (True) solves at this Δt
+        warm_start: dict[bool, NDArray[np.float64]] = {}
+        return system, VCyclePreconditioner(system), warm_start, False
 
     def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
-        return system, self._prepared(dt)[1]
+        _, preconditioner, warm_start, _ = self._prepared(dt)
+        return system, preconditioner, warm_start, True
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        system, preconditioner = prepared
-        iterations = 0
+        from pfdem.multigrid import conjugate_gradient
 
-        def count(_: Any) -> None:
-            nonlocal iterations
-            iterations += 1
-
-        solution, info = spla.cg(
-            system,
-            rhs,
-            x0=rhs / mass,
-            rtol=self.tolerance,
-            atol=0.0,
-            M=preconditioner,
-            maxiter=500,
-            callback=count,
+        system, preconditioner, warm_start, reactive = prepared
+        unchanged = rhs / mass
+        previous = warm_start.get(reactive)
+        guess = unchanged if previous is None else unchanged + previous
+        solution, iterations = conjugate_gradient(
+            system, rhs, mass, guess, preconditioner, self.tolerance, self.max_iterations
         )
         self.last_iterations = iterations
-        if info != 0:
+        if iterations > self.max_iterations:
             raise LinearSolverError(
-                f"AMG-CG did not reach rtol={self.tolerance:g} in 500 iterations (info={info})"
+                f"AMG-CG did not reach tolerance {self.tolerance:g} of the step's change in "
+                f"{self.max_iterations} iterations"
             )
         # Exact balance: 1ᵀK = 0 on the diffusive block, so the exact solution has
         # Σ mass x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
         shortfall = float(np.sum(rhs) - np.dot(mass, solution))
-        return np.asarray(solution + shortfall / float(np.sum(mass)))
+        solution += shortfall / float(np.sum(mass))
+        warm_start[reactive] = solution - unchanged
+        return solution
 
 
 def make_diffusion_solver(
     name: str,
     grid: Grid,
     theta: float = 1.0,
-    amg_tolerance: float = 1e-8,
+    amg_tolerance: float = 1e-5,
     face_mean: str = "harmonic",
 ) -> DiffusionSolver:
     """Build the solver registered under ``name`` (``"lu"`` or ``"amg"``).
 
-    ``face_mean`` is the face-averaging rule of its matrix (``"harmonic"`` or
-    ``"arithmetic"``, :func:`pfdem.operators.diffusion_matrix`).
+    ``amg_tolerance`` is the accuracy asked of each AMG step relative to the step's diffusive
+    change (:class:`AMGSolver`). ``face_mean`` is the face-averaging rule of its matrix
+    (``"harmonic"`` or ``"arithmetic"``, :func:`pfdem.operators.diffusion_matrix`).
     """
     if name not in DiffusionSolver.registry:
         raise ValueError(

@@ -104,10 +104,11 @@ class NumericsSection(Section):
         le=0.5,
     )
     amg_tolerance: float = param(
-        1e-8,
+        1e-5,
         doc=(
-            "relative residual tolerance of the AMG-preconditioned CG (the solute balance is "
-            "made exact after the solve, whatever the tolerance)"
+            "accuracy of each AMG-CG solute step relative to the step's diffusive change: CG "
+            "stops when its error bound (volume-weighted L2) is below amg_tolerance times that "
+            "change (the solute balance is made exact after the solve, whatever the tolerance)"
         ),
         gt=0.0,
         lt=1e-3,
