@@ -243,17 +243,17 @@ class AMGSolver(DiffusionSolver):
     The hierarchy (:class:`pfdem.multigrid.VCyclePreconditioner`) is built once per step size
     and reused. CG stops when its error bound is below ``tolerance`` times the step's diffusive
     change (:func:`pfdem.multigrid.conjugate_gradient`); it starts from ``u⁰ + Δs`` plus the
-    previous step's diffusive change (a warm start: in a time loop that change varies slowly,
-    and one V-cycle per step is usually enough). The warm start is only a guess: the rule does
-    not depend on it. The balance is then made exact (the shortfall of ``Σ m x`` against
-    ``Σ b`` is spread uniformly over the system), so ``Σ V u`` is conserved to round-off
-    whatever the tolerance.
+    diffusive change extrapolated from the last two steps at this Δt (a warm start: in a time
+    loop that change varies slowly, and one or two V-cycles per step are usually enough). The
+    warm start is only a guess: the rule does not depend on it. The balance is then made exact
+    (the shortfall of ``Σ m x`` against ``Σ b`` is spread uniformly over the system), so
+    ``Σ V u`` is conserved to round-off whatever the tolerance.
     """
 
     name = "amg"
     max_iterations: ClassVar[int] = 500
 
-    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-5) -> None:
+    def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-4) -> None:
         super().__init__(grid, theta)
         if not 0.0 < tolerance < 1.0:
             raise ValueError(f"AMG tolerance must be in (0, 1), got {tolerance}")
@@ -263,25 +263,42 @@ class AMGSolver(DiffusionSolver):
     def _prepare(self, system: sp.csr_matrix) -> Any:
         from pfdem.multigrid import VCyclePreconditioner
 
-        # the last diffusive change of the plain (False) and reactive (True) solves at this Δt
-        warm_start: dict[bool, NDArray[np.float64]] = {}
-        return system, VCyclePreconditioner(system), warm_start, False
+        # the last two diffusive changes of the plain (False) and reactive (True) solves at Δt
+        history: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
+        return system, VCyclePreconditioner(system), history, False
 
     def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
-        _, preconditioner, warm_start, _ = self._prepared(dt)
-        return system, preconditioner, warm_start, True
+        _, preconditioner, history, _ = self._prepared(dt)
+        return system, preconditioner, history, True
+
+    @staticmethod
+    def _guess(
+        unchanged: NDArray[np.float64], changes: list[NDArray[np.float64]]
+    ) -> NDArray[np.float64]:
+        """``u⁰ + Δs`` plus the diffusive change extrapolated from the last two steps
+        (``2d₋₁ - d₋₂``; ``d₋₁`` after one step, nothing before)."""
+        if len(changes) >= 2:
+            return unchanged + (2.0 * changes[-1] - changes[-2])
+        if changes:
+            return unchanged + changes[-1]
+        return unchanged
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         from pfdem.multigrid import conjugate_gradient
 
-        system, preconditioner, warm_start, reactive = prepared
+        system, preconditioner, history, reactive = prepared
         unchanged = rhs / mass
-        previous = warm_start.get(reactive)
-        guess = unchanged if previous is None else unchanged + previous
+        changes = history[reactive]
         solution, iterations = conjugate_gradient(
-            system, rhs, mass, guess, preconditioner, self.tolerance, self.max_iterations
+            system,
+            rhs,
+            mass,
+            self._guess(unchanged, changes),
+            preconditioner,
+            self.tolerance,
+            self.max_iterations,
         )
         self.last_iterations = iterations
         if iterations > self.max_iterations:
@@ -293,7 +310,8 @@ class AMGSolver(DiffusionSolver):
         # Σ mass x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
         shortfall = float(np.sum(rhs) - np.dot(mass, solution))
         solution += shortfall / float(np.sum(mass))
-        warm_start[reactive] = solution - unchanged
+        changes.append(solution - unchanged)
+        del changes[:-2]
         return solution
 
 
@@ -301,7 +319,7 @@ def make_diffusion_solver(
     name: str,
     grid: Grid,
     theta: float = 1.0,
-    amg_tolerance: float = 1e-5,
+    amg_tolerance: float = 1e-4,
     face_mean: str = "harmonic",
 ) -> DiffusionSolver:
     """Build the solver registered under ``name`` (``"lu"`` or ``"amg"``).

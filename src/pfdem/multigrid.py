@@ -25,8 +25,10 @@ coarsest level).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -56,6 +58,10 @@ class VCyclePreconditioner:
 
         hierarchy = pyamg.smoothed_aggregation_solver(system, max_coarse=max_coarse)
         self.levels = hierarchy.levels
+        for level in self.levels:  # pyamg keeps 1×1-block BSR; its CSR kernels are faster
+            level.A = sp.csr_matrix(level.A)
+            if hasattr(level, "P"):
+                level.P, level.R = sp.csr_matrix(level.P), sp.csr_matrix(level.R)
         self.operator_complexity = float(hierarchy.operator_complexity())
         self._coarse = spla.splu(sp.csc_matrix(self.levels[-1].A))
         self.shape = system.shape
@@ -91,6 +97,28 @@ class VCyclePreconditioner:
         return x
 
 
+@numba.njit(cache=True)
+def _update(
+    x: NDArray[np.float64],
+    residual: NDArray[np.float64],
+    direction: NDArray[np.float64],
+    q: NDArray[np.float64],
+    alpha: float,
+    mass: NDArray[np.float64],
+    unchanged: NDArray[np.float64],
+) -> tuple[float, float]:
+    """``x += α p``, ``r -= α q`` in one pass; returns ``‖r‖²_{D⁻¹}`` and ``‖x - x₀‖²_D``."""
+    bound = 0.0
+    change = 0.0
+    for i in range(x.size):
+        x[i] += alpha * direction[i]
+        residual[i] -= alpha * q[i]
+        bound += residual[i] * residual[i] / mass[i]
+        d = x[i] - unchanged[i]
+        change += mass[i] * d * d
+    return bound, change
+
+
 def conjugate_gradient(
     system: sp.csr_matrix,
     rhs: NDArray[np.float64],
@@ -120,9 +148,8 @@ def conjugate_gradient(
     tolerance
         Relative accuracy asked of the step's change (dimensionless).
     """
-    inverse_mass = 1.0 / mass
-    unchanged = rhs * inverse_mass
-    floor = RESIDUAL_FLOOR * float(np.sqrt(np.dot(rhs * rhs, inverse_mass)))
+    unchanged = rhs / mass
+    floor = RESIDUAL_FLOOR * float(np.sqrt(np.dot(rhs, unchanged)))
     x = np.array(guess, dtype=float)
     residual = rhs - system @ x
     z = preconditioner(residual)
@@ -133,11 +160,8 @@ def conjugate_gradient(
     for iteration in range(1, max_iterations + 1):
         q = system @ direction
         alpha = rz / float(direction @ q)
-        x += alpha * direction
-        residual -= alpha * q
-        bound = float(np.sqrt(np.dot(residual * residual, inverse_mass)))
-        change = x - unchanged
-        if bound <= max(tolerance * float(np.sqrt(np.dot(change * change, mass))), floor):
+        bound2, change2 = _update(x, residual, direction, q, alpha, mass, unchanged)
+        if math.sqrt(bound2) <= max(tolerance * math.sqrt(change2), floor):
             return x, iteration
         z = preconditioner(residual)
         rz_next = float(residual @ z)

@@ -50,9 +50,7 @@ def test_stopping_rule_bounds_the_error_of_the_change():
     preconditioner = VCyclePreconditioner(system)
     errors, counts = [], []
     for tolerance in (1e-2, 1e-6):
-        x, iterations = conjugate_gradient(
-            system, rhs, mass, rhs / mass, preconditioner, tolerance
-        )
+        x, iterations = conjugate_gradient(system, rhs, mass, rhs / mass, preconditioner, tolerance)
         error = _volume_norm(x - exact, mass)
         assert error <= tolerance / (1.0 - tolerance) * change
         errors.append(error)
@@ -105,7 +103,8 @@ def test_time_loop_conserves_and_stays_close_to_lu(geometry):
     m0 = grid.integrate(c0)
     gain = grid.integrate(source)
     difference = discretisation = 0.0
-    for k, (u_lu, u_amg, u_half) in enumerate(zip(runs["lu"][0], runs["amg"][0], halves)):
+    trajectories = zip(runs["lu"][0], runs["amg"][0], halves, strict=True)
+    for k, (u_lu, u_amg, u_half) in enumerate(trajectories):
         span = np.ptp(u_lu)
         difference = max(difference, np.max(np.abs(u_amg - u_lu)) / span)
         discretisation = max(discretisation, np.max(np.abs(u_half - u_lu)) / span)

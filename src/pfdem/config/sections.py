@@ -104,7 +104,7 @@ class NumericsSection(Section):
         le=0.5,
     )
     amg_tolerance: float = param(
-        1e-5,
+        1e-4,
         doc=(
             "accuracy of each AMG-CG solute step relative to the step's diffusive change: CG "
             "stops when its error bound (volume-weighted L2) is below amg_tolerance times that "

@@ -22,7 +22,7 @@ face average of :func:`pfdem.operators.diffusion_matrix` is the exact series res
 The real :class:`~pfdem.diffusion.DiffusionSolver` is stepped to t = 1/λ, for every
 registered solver ("lu", "amg") and two schemes: backward Euler (θ = 1) with n²/16 steps
 (Δt ∝ Δx²) and Crank-Nicolson (θ = ½) with n/4 steps (Δt ∝ Δx). AMG-CG runs at
-:data:`AMG_TOLERANCE` = 1e-12 rather than the run default 1e-5, so that both solvers solve
+:data:`AMG_TOLERANCE` = 1e-12 rather than the run default 1e-4, so that both solvers solve
 the same linear systems and the case measures the discretisation alone (with the rule before
 issue 11, 1e-8 of ‖b‖ on the residual, the accumulated solver error shifted the n = 80 error
 by 1e-5 of itself). Error: relative L2,
