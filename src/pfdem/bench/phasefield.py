@@ -192,19 +192,30 @@ def _relative_difference(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def diffusion_benchmark(quick: bool = False) -> dict[str, Any]:
-    """A time loop of implicit solute steps (Δt = 1, a constant source) on :func:`packing_map`:
-    AMG-CG against LU, both advancing the same problem, chunk by chunk, alternately.
+    """:func:`solver_loop_comparison` at 512², 3 chunks of 40 steps (quick: 128², 3 × 10, no
+    speed target: there LU's factor is tiny and the hierarchy has two levels)."""
+    result = solver_loop_comparison(128, 10) if quick else solver_loop_comparison(512, 40)
+    if quick:
+        result["target"] = result["passed"] = None
+    return result
+
+
+def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any]:
+    """A time loop of implicit solute steps (Δt = 1, a constant source) on an n² packing map
+    (:func:`packing_map`): AMG-CG against LU, both advancing the same problem, chunk by chunk
+    (``chunks`` × ``steps`` steps), alternately.
 
     The loop starts from a smooth field ``1 + 0.1 sin(2πx/L) cos(4πy/L)`` with
-    :func:`film_source` each step, 3 chunks of 40 steps (quick: 128², 3 × 10). Measured:
-    time per step of each solver over the whole loop (their ratio: target AMG/LU ≤ 2), the
-    previous AMG step on the first steps (target: at least 2× slower than the new one), the
-    largest difference AMG - LU over every step relative to the field's range, the time
-    discretisation error (LU at Δt against LU at Δt/2 at the chunk ends, same measure; target:
-    the AMG difference ≤ 5 % of it), and the relative drift of Σ V c (target < 1e-10).
+    :func:`film_source` each step. Measured: time per step of each solver over the whole loop
+    (their ratio: target AMG/LU ≤ 2), the previous AMG step on the first steps (target: at
+    least 2× slower than the new one), the largest difference AMG - LU over every step
+    relative to the field's range, the time discretisation error (LU at Δt against LU at Δt/2
+    at the chunk ends, same measure; target: the AMG difference ≤ 5 % of it), and the relative
+    drift of Σ V c (target < 1e-10); setup times and memory of both.
     """
-    n, steps = (128, 10) if quick else (512, 40)
-    chunks, dt = 3, 1.0
+    import pyamg  # noqa: F401  (imported once per process: not part of a hierarchy's setup)
+
+    dt = 1.0
     load_before = os.getloadavg()
     grid = Grid((n, n))
     diffusivity = packing_map(n)
@@ -217,7 +228,8 @@ def diffusion_benchmark(quick: bool = False) -> dict[str, Any]:
         solver = make_diffusion_solver(name, grid)
         t0 = time.perf_counter()
         solver.set_diffusivity(diffusivity)
-        solver._prepared(dt)
+        with limited_blas_threads(1):  # as in DiffusionSolver.step
+            solver._prepared(dt)
         setup[name] = time.perf_counter() - t0
         solvers[name] = solver
     previous = _PreviousAMG(solvers["amg"], dt)
