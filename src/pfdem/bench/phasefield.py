@@ -278,6 +278,12 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
     accuracy = difference / discretisation
     factor = solvers["lu"]._prepared(dt)
     hierarchy = amg._prepared(dt)[1]
+    residual = np.random.default_rng(2).random(amg.active_cells)
+    cycle, back = [], []
+    with limited_blas_threads(1):
+        for _ in range(3):  # one V-cycle against one LU back-substitution, alternately
+            cycle.append(best_time(lambda: hierarchy(residual), repeat=3))
+            back.append(best_time(lambda: factor.solve(residual), repeat=3))
     return {
         "grid": f"{n}x{n} packing map (k_c 0 / 1 / 100), {chunks} x {steps} steps, film source",
         "diffusive_cells": amg.active_cells,
@@ -300,6 +306,8 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
         "drift_target": DRIFT_TARGET,
         "lu_setup_s": setup["lu"],
         "amg_setup_s": setup["amg"],
+        "amg_cycle_ms": 1e3 * min(cycle),
+        "lu_back_substitution_ms": 1e3 * min(back),
         "amg_levels": hierarchy.level_sizes,
         "amg_operator_complexity": hierarchy.operator_complexity,
         "amg_hierarchy_MiB": hierarchy.stored_bytes / 2**20,
