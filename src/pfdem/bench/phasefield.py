@@ -192,9 +192,9 @@ def _relative_difference(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def diffusion_benchmark(quick: bool = False) -> dict[str, Any]:
-    """:func:`solver_loop_comparison` at 512², 3 chunks of 40 steps (quick: 128², 3 × 10, no
+    """:func:`solver_loop_comparison` at 512², 6 chunks of 20 steps (quick: 128², 3 × 10, no
     speed target: there LU's factor is tiny and the hierarchy has two levels)."""
-    result = solver_loop_comparison(128, 10) if quick else solver_loop_comparison(512, 40)
+    result = solver_loop_comparison(128, 10) if quick else solver_loop_comparison(512, 20, 6)
     if quick:
         result["target"] = result["passed"] = None
     return result
