@@ -210,7 +210,8 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
     (their ratio: target AMG/LU ≤ 2), the previous AMG step on the first steps (target: at
     least 2× slower than the new one), the largest difference AMG - LU over every step
     relative to the field's range, the time discretisation error (LU at Δt against LU at Δt/2
-    at the chunk ends, same measure; target: the AMG difference ≤ 5 % of it), and the relative
+    at the chunk ends, same measure; target: the AMG difference at each chunk end ≤ 5 % of the
+    discretisation error there), and the relative
     drift of Σ V c (target < 1e-10); setup times and memory of both.
     """
     import pyamg  # noqa: F401  (imported once per process: not part of a hierarchy's setup)
@@ -239,6 +240,7 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
     iterations: list[int] = []
     difference = 0.0
     lu_chunk_ends = []
+    end_differences: list[float] = []
     amg = solvers["amg"]
     m0 = grid.integrate(c0)
     gain = grid.integrate(source)
@@ -257,6 +259,7 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
             drift = max(drift, abs(grid.integrate(u_amg) - expected) / abs(m0))
         state = {name: runs[name][-1] for name in runs}
         lu_chunk_ends.append(state["lu"])
+        end_differences.append(_relative_difference(state["amg"], state["lu"]))
         # the previous AMG path, cold as it was, on the loop's first steps
         u = c0
         t0 = time.perf_counter()
@@ -267,15 +270,15 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
     half = make_diffusion_solver("lu", grid)
     half.set_diffusivity(diffusivity)
     u = c0
-    discretisation = 0.0
+    discretisation = []
     for end in lu_chunk_ends:
         u = _trajectory(half, u, 0.5 * source, 0.5 * dt, 2 * steps)[0][-1]
-        discretisation = max(discretisation, _relative_difference(end, u))
+        discretisation.append(_relative_difference(end, u))
     total = chunks * steps
     per_step = {name: seconds[name] / total for name in seconds}
     amg_over_lu = per_step["amg"] / per_step["lu"]
     speedup = min(previous_seconds) / per_step["amg"]
-    accuracy = difference / discretisation
+    accuracy = max(d / e for d, e in zip(end_differences, discretisation, strict=True))
     factor = solvers["lu"]._prepared(dt)
     hierarchy = amg._prepared(dt)[1]
     residual = np.random.default_rng(2).random(amg.active_cells)
@@ -299,7 +302,8 @@ def solver_loop_comparison(n: int, steps: int, chunks: int = 3) -> dict[str, Any
         "amg_mean_iterations": float(np.mean(iterations)),
         "amg_iterations_first_last": [iterations[0], iterations[-1]],
         "amg_max_difference_to_lu": difference,
-        "time_discretisation_error": discretisation,
+        "time_discretisation_error_at_chunk_ends": discretisation,
+        "amg_difference_at_chunk_ends": end_differences,
         "difference_over_discretisation": accuracy,
         "difference_over_discretisation_target": ACCURACY_TARGET,
         "amg_drift": drift,
