@@ -11,16 +11,16 @@ the field's own unit. :func:`conjugate_gradient` stops when that bound is below 
 times the step's diffusive change ``‖x - x₀‖_D`` (``x₀ = b/m``, the step without diffusion),
 so the accuracy asked for is relative to what the step does, whatever constant offset the field
 carries, and independent of the starting guess. The time loop starts from the previous step's
-change extrapolated (:class:`pfdem.diffusion.AMGSolver`), where one V-cycle per step is
-usually enough.
+change extrapolated (:class:`pfdem.diffusion.AMGSolver`), where one or two V-cycles per step
+are usually enough.
 
 The preconditioner is one V-cycle of a smoothed-aggregation hierarchy (pyamg) with a single
 forward Gauss-Seidel sweep before and a single backward sweep after the coarse correction (the
 pair is symmetric, so CG applies), and the coarsest level (at most :data:`MAX_COARSE`
 unknowns) solved by sparse LU. Measured on the 512² packing map (``pfdem bench --only
-diffusion_solve``, docs/performance.md): 3 levels, operator complexity 1.37, one cycle about a
-third of pyamg's default Ruge-Stüben cycle (9 levels, symmetric sweeps, pseudo-inverse on the
-coarsest level).
+diffusion_solve``, docs/performance.md): 3 levels, operator complexity 1.37; one cycle took
+about a third of pyamg's default Ruge-Stüben cycle (9 levels, symmetric sweeps, pseudo-inverse
+on the coarsest level) when the two were compared during development.
 """
 
 from __future__ import annotations
@@ -68,8 +68,6 @@ class VCyclePreconditioner:
                 level.P, level.R = sp.csr_matrix(level.P), sp.csr_matrix(level.R)
         self.operator_complexity = float(hierarchy.operator_complexity())
         self._coarse = spla.splu(sp.csc_matrix(self.levels[-1].A))
-        self.shape = system.shape
-        self.applications = 0
 
     @property
     def level_sizes(self) -> list[int]:
@@ -85,7 +83,6 @@ class VCyclePreconditioner:
         return 16 * int(nonzeros)
 
     def __call__(self, residual: NDArray[np.float64]) -> NDArray[np.float64]:
-        self.applications += 1
         return self._cycle(0, residual)
 
     def _cycle(self, depth: int, rhs: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -14,7 +14,7 @@ from pfdem.grid import Grid
 from pfdem.multigrid import MAX_COARSE, VCyclePreconditioner, conjugate_gradient
 from pfdem.operators import diffusion_matrix
 
-N = 96  # packing map with 16-cell grains: ~2900 diffusive cells, above MAX_COARSE
+N = 96  # packing map with 16-cell grains: 2448 diffusive cells, above MAX_COARSE (2 levels)
 
 
 def _grid_and_map(geometry: str = "cartesian") -> tuple[Grid, np.ndarray]:
