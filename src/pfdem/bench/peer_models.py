@@ -38,6 +38,7 @@ from pfdem.diffusion import make_diffusion_solver
 from pfdem.grid import Grid
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
 from pfdem.verification import pfhub_bm7 as bm7
+from pfdem.verification import pfhub_bm7_kernels as bm7_kernels
 
 Array = NDArray[np.float64]
 
@@ -121,6 +122,11 @@ def _bm7_step(nx: int, end_time: float) -> tuple[float, int]:
     return end_time / steps, steps
 
 
+def bm7_explicit_steps(nx: int, end_time: float) -> int:
+    """Forward-Euler steps of the BM7 runs to ``end_time`` (pfdem's step, used by all codes)."""
+    return _bm7_step(nx, end_time)[1]
+
+
 def _bm7_coordinates(nx: int) -> tuple[Array, Array, float]:
     dx = 1.0 / nx
     x = (np.arange(nx, dtype=np.float64) + 0.5) * dx
@@ -132,23 +138,17 @@ def bm7_pypde(pde: Any, nx: int, end_time: float) -> Callable[[], float]:
     x, y, dx = _bm7_coordinates(nx)
     dt, steps = _bm7_step(nx, end_time)
     kappa, inv_dx2 = bm7.KAPPA, 1.0 / dx**2
-    a1, b1, a2, b2, c2 = bm7.A1, bm7.B1, bm7.A2, bm7.B2, bm7.C2
-    source_kernel = bm7._source_kernel
+    ratio = math.exp(-2.0 * dx / bm7_kernels.S2K)
+    sin1, cos1 = np.sin(bm7.B1 * x), np.cos(bm7.B1 * x)
+    column_alpha, column_source = bm7_kernels.column_alpha, bm7_kernels.column_source
 
     @numba.njit
     def rhs(u: Array, t: float) -> Array:
         n0, n1 = u.shape
-        s1, c1 = np.sin(b1 * x), np.cos(b1 * x)
-        s2, co2 = np.sin(b2 * x + c2 * t), np.cos(b2 * x + c2 * t)
         out = np.empty_like(u)
-        source_kernel(
-            0.25 + a1 * t * s1 + a2 * s2,
-            a1 * s1 + a2 * c2 * co2,
-            a1 * b1 * t * c1 + a2 * b2 * co2,
-            -a1 * b1**2 * t * s1 - a2 * b2**2 * s2,
-            y,
-            out,
-        )
+        for i in range(n0):  # the source: pfdem's own column evaluation (same cost per cell)
+            a, a_t, a_x, a_xx = column_alpha(sin1[i], cos1[i], x[i], t)
+            column_source(a, a_t, a_x, a_xx, dx, ratio, out[i])
         for i in range(n0):
             left, right = u[(i - 1) % n0], u[(i + 1) % n0]
             for j in range(n1):

@@ -26,7 +26,9 @@ Boundaries: α is 1-periodic in x (sin 8πx, sin 22πx), so x is periodic. In y 
 fixes η = 1 at y = 0 and η = 0 at y = ½; here the ghost rows at y = -Δx/2 and ½ + Δx/2 hold
 the exact solution instead (within 2·10⁻⁵ of 1 and 0), which keeps the boundary from adding
 a resolution-independent error. The Laplacian is that of the padded (ghost-cell) grid, whose
-interior rows are exactly the model's stencil.
+interior rows are exactly the model's stencil. The whole time loop is one compiled function
+(:func:`pfdem.verification.pfhub_bm7_kernels.explicit_run`: one pass per step, source, ghost
+rows and periodic neighbours inside it, nothing allocated per step).
 
 Error: ``L2 = (Σ (η_h - η)² Δx Δy)^½`` at t = 8 on the cell centres, for nx = 96, 192, 384
 (full: 128, 256, 512), ny = nx/2; coarser grids (√(2κ) = 1.8 Δx at nx = 64) are
@@ -69,13 +71,14 @@ import scipy.fft
 from numpy.typing import NDArray
 
 from pfdem.grid import Grid
-from pfdem.operators import Laplacian, laplacian_at_2d
+from pfdem.operators import Laplacian
 from pfdem.phasefield.implicit_allen_cahn import DELTA, GAMMA
+from pfdem.verification import pfhub_bm7_kernels as kernels
 from pfdem.verification.convergence import ORDER_THRESHOLD, CaseResult, convergence_record
+from pfdem.verification.pfhub_bm7_kernels import A1, A2, B1, B2, C2, KAPPA
 
-KAPPA = 4e-4
-A1, B1 = 0.0075, 8.0 * math.pi
-A2, B2, C2 = 0.03, 22.0 * math.pi, 0.0625 * math.pi
+__all__ = ["A1", "A2", "B1", "B2", "C2", "KAPPA"]  # re-exported: the problem's constants
+
 END_TIME = 8.0
 STABILITY_SAFETY = 0.8
 """Δt = 0.8 × 2/(ρκ + 2h), ρ = 8/Δx² (the model's own step rule, ≈ 0.2 Δx²/κ)."""
@@ -133,66 +136,23 @@ def _source_kernel(
             out[i, j] = 0.5 * sech2_u * (drive - tanh_u * slope2)
 
 
-@numba.njit(cache=True)
-def _step_kernel(
-    u: NDArray[np.float64],
-    u_next: NDArray[np.float64],
-    alpha: NDArray[np.float64],
-    alpha_t: NDArray[np.float64],
-    alpha_x: NDArray[np.float64],
-    alpha_xx: NDArray[np.float64],
-    y: NDArray[np.float64],
-    w_plus: NDArray[np.float64],
-    w_minus: NDArray[np.float64],
-    w_other: float,
-    dt: float,
-) -> None:
-    """One forward-Euler step of the interior of the padded ``u`` into ``u_next`` (one pass):
-    η¹ = η + Δt (κ∇²η - 2η(1-η)(1-2η) + S), with the source of :func:`_source_kernel`."""
-    n0, n1 = u.shape
-    for i in range(alpha.size):
-        drive = (alpha_t[i] - KAPPA * alpha_xx[i]) / _S2K
-        slope2 = alpha_x[i] * alpha_x[i]
-        for j in range(y.size):
-            u_ = (y[j] - alpha[i]) / _S2K
-            decay = math.exp(-2.0 * abs(u_))
-            tanh_u = math.copysign((1.0 - decay) / (1.0 + decay), u_)
-            sech2_u = 4.0 * decay / (1.0 + decay) ** 2
-            source = 0.5 * sech2_u * (drive - tanh_u * slope2)
-            e = u[i + 1, j + 1]
-            lap = laplacian_at_2d(u, i + 1, j + 1, n0, n1, w_plus, w_minus, w_other)
-            well = 2.0 * e * (1.0 - e) * (1.0 - 2.0 * e)
-            u_next[i + 1, j + 1] = e + dt * (KAPPA * lap - well + source)
-
-
 def l2_error(nx: int, end_time: float = END_TIME) -> float:
     """L2 error at ``end_time`` on an ``nx × nx/2`` grid (forward Euler, Δt ≈ 0.2 Δx²/κ)."""
     if nx % 2:
         raise ValueError(f"nx must be even (ny = nx/2), got {nx}")
     ny = nx // 2
     dx = 1.0 / nx
-    padded = Grid((nx + 2, ny + 2), spacing=dx)
-    laplacian = Laplacian(padded)
+    weight = Laplacian(Grid((nx, ny), spacing=dx)).w_other
     x = (np.arange(nx, dtype=np.float64) + 0.5) * dx
-    y_all = (np.arange(-1, ny + 1, dtype=np.float64) + 0.5) * dx
-    y = y_all[1:-1]
+    y = (np.arange(ny, dtype=np.float64) + 0.5) * dx
     stable_dt = STABILITY_SAFETY * 2.0 / (8.0 * KAPPA / dx**2 + 2.0)
     steps = math.ceil(end_time / stable_dt)
     dt = end_time / steps
-    u = np.zeros((nx + 2, ny + 2))
-    u[1:-1, 1:-1] = exact_solution(x, y, 0.0)
-    u_next = np.empty_like(u)
-    w_plus, w_minus, w_other = laplacian.w_plus, laplacian.w_minus, laplacian.w_other
-    for n in range(steps):
-        t = n * dt
-        ghosts = exact_solution(x, y_all[[0, -1]], t)
-        u[1:-1, 0] = ghosts[:, 0]
-        u[1:-1, -1] = ghosts[:, 1]
-        u[0, :] = u[-2, :]
-        u[-1, :] = u[1, :]
-        _step_kernel(u, u_next, *interface_height(x, t), y, w_plus, w_minus, w_other, dt)
-        u, u_next = u_next, u
-    difference = u[1:-1, 1:-1] - exact_solution(x, y, steps * dt)
+    eta0 = exact_solution(x, y, 0.0)
+    final = kernels.explicit_run(eta0, np.empty_like(eta0), x, dx, weight, dt, steps)
+    if not np.all(np.isfinite(final)):
+        raise FloatingPointError(f"BM7 explicit run diverged at nx = {nx}, dt = {dt:.3g}")
+    difference = final - exact_solution(x, y, steps * dt)
     return float(np.sqrt(np.sum(difference**2) * dx * dx))
 
 
@@ -213,25 +173,6 @@ def imex_step_size(nx: int, cells_per_step: float = INTERFACE_CELLS_PER_STEP) ->
     return min(cells_per_step / nx / MAX_INTERFACE_SPEED, REACTION_STEP_LIMIT)
 
 
-@numba.njit(cache=True)
-def _tridiagonal_modes(
-    modes: NDArray[np.complex128], diagonal: NDArray[np.float64], off: float
-) -> None:
-    """In place, per row k: solve ``off x[j-1] + diagonal[k] x[j] + off x[j+1] = modes[k, j]``
-    (zero beyond both ends; Thomas algorithm, diagonally dominant so no pivoting)."""
-    n_modes, n = modes.shape
-    scratch = np.empty(n)
-    for k in range(n_modes):
-        pivot = diagonal[k]
-        modes[k, 0] /= pivot
-        for j in range(1, n):
-            scratch[j] = off / pivot
-            pivot = diagonal[k] - off * scratch[j]
-            modes[k, j] = (modes[k, j] - off * modes[k, j - 1]) / pivot
-        for j in range(n - 2, -1, -1):
-            modes[k, j] -= scratch[j + 1] * modes[k, j + 1]
-
-
 class _PeriodicDirichletSolver:
     """(I - b∇²₀) x = r on ``(nx, ny)``: FFT in x (periodic), a tridiagonal solve in y (zero
     ghost rows) per Fourier mode (O(n_x n_y); a DST-I in y would need FFTs of the length
@@ -240,15 +181,20 @@ class _PeriodicDirichletSolver:
     def __init__(self, nx: int, ny: int, dx: float) -> None:
         kx = np.arange(nx // 2 + 1, dtype=float)
         self.lam_x = -4.0 / dx**2 * np.sin(np.pi * kx / nx) ** 2
-        self.nx = nx
+        self.nx, self.ny = nx, ny
         self.dx = dx
+        self._factors: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     def solve(self, rhs: NDArray[np.float64], coefficient: float) -> NDArray[np.float64]:
-        modes = np.ascontiguousarray(scipy.fft.rfft(rhs, axis=0))
         off = -coefficient / self.dx**2
-        diagonal = 1.0 - coefficient * self.lam_x - 2.0 * off
-        _tridiagonal_modes(modes, diagonal, off)
-        result: NDArray[np.float64] = scipy.fft.irfft(modes, n=self.nx, axis=0)
+        factors = self._factors.get(coefficient)
+        if factors is None:  # once per coefficient b (one per run: the step is fixed)
+            diagonal = 1.0 - coefficient * self.lam_x - 2.0 * off
+            factors = kernels.tridiagonal_factor(diagonal, off, self.ny)
+            self._factors[coefficient] = factors
+        modes = scipy.fft.rfft(rhs, axis=0)
+        kernels.tridiagonal_solve(modes, *factors, off)
+        result: NDArray[np.float64] = scipy.fft.irfft(modes, n=self.nx, axis=0, overwrite_x=True)
         return result
 
 
@@ -262,31 +208,19 @@ def l2_error_imex(
     dx = 1.0 / nx
     x = (np.arange(nx, dtype=np.float64) + 0.5) * dx
     y = (np.arange(ny, dtype=np.float64) + 0.5) * dx
-    y_ghost = np.array([-0.5 * dx, 0.5 + 0.5 * dx])
     steps = max(1, math.ceil(end_time / imex_step_size(nx, cells_per_step)))
     dt = end_time / steps
     solver = _PeriodicDirichletSolver(nx, ny, dx)
     b = GAMMA * dt * KAPPA
 
-    def ghost_term(t: float) -> NDArray[np.float64]:
-        g = exact_solution(x, y_ghost, t)
-        out = np.zeros((nx, ny))
-        out[:, 0] = g[:, 0] / dx**2
-        out[:, -1] += g[:, 1] / dx**2
-        return out
-
-    def rate(eta: NDArray[np.float64], t: float) -> NDArray[np.float64]:
-        return -2.0 * eta * (1.0 - eta) * (1.0 - 2.0 * eta) + source_term(x, y, t)
-
     eta = exact_solution(x, y, 0.0)
+    rate0, rhs = np.empty((nx, ny)), np.empty((nx, ny))
     for n in range(steps):
         t = n * dt
-        rate0 = rate(eta, t)
-        stage = solver.solve(eta + GAMMA * dt * rate0 + b * ghost_term(t + GAMMA * dt), b)
-        diffusion = (stage - eta) / (GAMMA * dt) - rate0
-        rate1 = rate(stage, t + GAMMA * dt)
-        rhs = eta + dt * ((1.0 - GAMMA) * diffusion + DELTA * rate0 + (1.0 - DELTA) * rate1)
-        eta = solver.solve(rhs + b * ghost_term(t + dt), b)
+        kernels.imex_first_stage(eta, x, dx, t, GAMMA * dt, b, rate0, rhs)
+        stage = solver.solve(rhs, b)
+        kernels.imex_second_stage(eta, stage, rate0, x, dx, t, GAMMA, DELTA, dt, b, rhs)
+        eta = solver.solve(rhs, b)
     if not np.all(np.isfinite(eta)):
         raise FloatingPointError(f"BM7 IMEX run diverged at nx = {nx}, dt = {dt:.3g}")
     difference = eta - exact_solution(x, y, steps * dt)

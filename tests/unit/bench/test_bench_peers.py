@@ -56,3 +56,16 @@ def test_tiny_comparison_with_the_installed_peers() -> None:
     assert bm7_run() == pytest.approx(l2_error(16, 0.25), rel=1e-6)
     timing = peers.alternate_ratio(lambda: l2_error(16, 0.25), bm7_run, max_pairs=3)
     assert math.isfinite(timing["ratio"]) and timing["ratio"] > 0
+
+
+def test_imex_rows_against_pypde_state_both_errors_and_the_goal() -> None:
+    pde = pytest.importorskip("pde")
+    rows = peers.bm7_imex_rows(pde, quick=True, resolutions=[48])
+    assert [row["nx"] for row in rows] == [48]
+    for row in rows:
+        assert row["pfdem_scheme"] == "imex_rk2"
+        assert row["pfdem_steps"] < row["peer_steps"]  # the larger, accuracy-based step
+        assert row["error_ratio"] == pytest.approx(row["pfdem_l2"] / row["peer_l2"])
+        assert row["goal"] == peers.IMEX_GOAL
+        assert row["goal_met"] == (row["equal_error"] and row["ratio"] >= peers.IMEX_GOAL)
+        assert math.isfinite(row["ratio"]) and row["ratio"] > 0
