@@ -129,3 +129,51 @@ def test_step_follows_the_accuracy_target_not_the_stability_limit():
     assert model.suggest_dt() > 2.0 * explicit_limit
     assert model.suggest_dt() * model.last_max_rate <= 0.02
     assert model.suggest_dt() * model.last_max_rate > 0.02 / np.sqrt(2.0)
+
+
+def _numpy_imex_step(solver, diffusion, eta, c, a_s, tilt, h, kappa, kinetics, dt):
+    """ARS(2,2,2) and the implicit exchange written with array operations (the reference)."""
+    from pfdem.phasefield.implicit_allen_cahn import DELTA, GAMMA
+
+    k_diss, k_prec, beta = kinetics
+    t = np.zeros(c.shape) if tilt is None else tilt
+
+    def rate(e):
+        return -2 * h * e * (1 - e) * (1 - 2 * e) - t * 6 * e * (1 - e)
+
+    increment = np.empty_like(eta)
+    for j, field in enumerate(eta):
+        r0 = rate(field)
+        stage = solver.solve(field + GAMMA * dt * r0, 1.0, GAMMA * dt * kappa)
+        d = (stage - field) / (GAMMA * dt) - r0
+        rhs = field + dt * ((1 - GAMMA) * d + DELTA * r0 + (1 - DELTA) * rate(stage))
+        increment[j] = solver.solve(rhs, 1.0, GAMMA * dt * kappa) - field
+    if tilt is not None:
+        return eta + increment, diffusion.step(c, dt, -beta * increment.sum(axis=0))
+    k = np.where(a_s - c > 0, k_diss, k_prec)
+    weight = 6 * eta * (1 - eta)
+    reaction = beta * dt * k * weight.sum(axis=0)
+    source = -beta * increment.sum(axis=0) + reaction * a_s
+    c_new = diffusion.step(c, dt, source, reaction=reaction)
+    return eta + increment - dt * k * (a_s - c_new) * weight, c_new
+
+
+@pytest.mark.parametrize("geometry", ["cartesian", "axisymmetric"])
+@pytest.mark.parametrize("coupled", [True, False])
+def test_fused_imex_step_equals_the_array_formulas(geometry, coupled):
+    from pfdem.phasefield.implicit_allen_cahn import imex_rk2_step
+
+    grid = Grid((14, 11), spacing=0.7, geometry=geometry)  # type: ignore[arg-type]
+    rng = np.random.default_rng(5)
+    eta = rng.random((2, *grid.shape))
+    c, a_s = 1.0 + rng.random(grid.shape), 1.0 + rng.random(grid.shape)
+    tilt = None if coupled else rng.normal(size=grid.shape)
+    args = (c, a_s, tilt, 1.3, 0.8, (3.0, 0.5, 2.0), 0.4)
+    solver = HelmholtzSolver(grid)
+    diffusion = make_diffusion_solver("lu", grid)
+    diffusion.set_diffusivity(0.5 + rng.random(grid.shape))
+    eta_ref, c_ref = _numpy_imex_step(solver, diffusion, eta, *args)
+    eta_new, c_new, rate = imex_rk2_step(solver, diffusion, eta, *args)
+    np.testing.assert_allclose(eta_new, eta_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c_new, c_ref, rtol=0, atol=1e-12)
+    assert rate == pytest.approx(np.abs(eta_new - eta).max() / 0.4, rel=1e-12)

@@ -55,7 +55,8 @@ from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
 FACTOR_CACHE_SIZE = 8
-"""Sparse LU factors kept (one per distinct (d, b)) on axisymmetric grids."""
+"""Factors kept, one per distinct (d, b): sparse LU (axisymmetric) or the inverse DCT symbol
+(Cartesian)."""
 
 
 def dct_laplacian_eigenvalues(shape: tuple[int, ...], spacing: float) -> NDArray[np.float64]:
@@ -79,7 +80,8 @@ class HelmholtzSolver:
     Cartesian grids: DCT-II diagonalisation (:func:`dct_laplacian_eigenvalues`), no
     factorisation. Axisymmetric grids: sparse LU of ``d V - b K`` (K from
     :func:`pfdem.operators.diffusion_matrix` with unit diffusivity, so ``L = V⁻¹K``),
-    cached per (d, b).
+    cached per (d, b); on Cartesian grids the inverse symbol 1/(d - bλ) is cached likewise, so
+    a solve is the two transforms and one in-place product.
     """
 
     def __init__(self, grid: Grid) -> None:
@@ -93,22 +95,29 @@ class HelmholtzSolver:
             self._stiffness = diffusion_matrix(grid, np.ones(grid.shape)).tocsc()
 
     def solve(self, rhs: NDArray[np.float64], diagonal: float, coefficient: float) -> Any:
-        """x with ``diagonal x - coefficient ∇²x = rhs`` (``rhs`` of the grid's shape)."""
-        if self.spectral:
-            modes = scipy.fft.dctn(rhs, type=2, norm="ortho")
-            modes /= diagonal - coefficient * self._eigenvalues
-            return scipy.fft.idctn(modes, type=2, norm="ortho")
+        """x with ``diagonal x - coefficient ∇²x = rhs`` (``rhs`` of the grid's shape, not
+        modified)."""
         key = (float(diagonal), float(coefficient))
-        factor = self._factors.get(key)
-        if factor is None:
-            system = sp.diags(diagonal * self._volumes) - coefficient * self._stiffness
-            factor = spla.splu(system.tocsc())
-            self._factors[key] = factor
+        cached = self._factors.get(key)
+        if cached is None:
+            cached = self._factorise(diagonal, coefficient)
+            self._factors[key] = cached
             if len(self._factors) > FACTOR_CACHE_SIZE:
                 self._factors.popitem(last=False)
         else:
             self._factors.move_to_end(key)
-        return factor.solve(self._volumes * rhs.ravel()).reshape(rhs.shape)
+        if self.spectral:  # cached: 1/(d - bλ_k) of every DCT mode
+            modes = scipy.fft.dctn(rhs, type=2, norm="ortho")
+            modes *= cached
+            return scipy.fft.idctn(modes, type=2, norm="ortho", overwrite_x=True)
+        return cached.solve(self._volumes * rhs.ravel()).reshape(rhs.shape)
+
+    def _factorise(self, diagonal: float, coefficient: float) -> Any:
+        """The inverse DCT symbol (Cartesian) or the sparse LU factor (axisymmetric)."""
+        if self.spectral:
+            return 1.0 / (diagonal - coefficient * self._eigenvalues)
+        system = sp.diags(diagonal * self._volumes) - coefficient * self._stiffness
+        return spla.splu(system.tocsc())
 
 
 GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
@@ -119,18 +128,98 @@ DELTA = 1.0 - 1.0 / (2.0 * GAMMA)
 
 
 @numba.njit(cache=True)
-def _explicit_rate(
+def _first_stage(
     eta: NDArray[np.float64],
     tilt: NDArray[np.float64],
     barrier_height: float,
-    out: NDArray[np.float64],
+    gamma_dt: float,
+    rate0: NDArray[np.float64],
+    rhs: NDArray[np.float64],
 ) -> None:
-    """``out = N(η) = -f'(η) - e_d g(η)`` over flat arrays (``tilt`` may be zeros)."""
+    """Over flat arrays: ``rate0 = N(ηⁿ) = -f'(ηⁿ) - e_d g(ηⁿ)``, ``rhs = ηⁿ + γΔt rate0``."""
     for n in range(eta.size):
         e = eta[n]
         one_minus = 1.0 - e
         well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
-        out[n] = -well - tilt[n] * 6.0 * e * one_minus
+        rate = -well - tilt[n] * 6.0 * e * one_minus
+        rate0[n] = rate
+        rhs[n] = e + gamma_dt * rate
+
+
+@numba.njit(cache=True)
+def _second_stage(
+    eta: NDArray[np.float64],
+    stage: NDArray[np.float64],
+    rate0: NDArray[np.float64],
+    tilt: NDArray[np.float64],
+    barrier_height: float,
+    dt: float,
+    rhs: NDArray[np.float64],
+) -> None:
+    """Over flat arrays: ``rhs = ηⁿ + Δt[(1-γ)D + δ rate0 + (1-δ) N(Y₁)]``, with
+    ``D = (Y₁ - ηⁿ)/(γΔt) - rate0`` (= κ∇²Y₁) and Y₁ = ``stage``."""
+    gamma_dt = GAMMA * dt
+    for n in range(eta.size):
+        e, s = eta[n], stage[n]
+        one_minus = 1.0 - s
+        well = 2.0 * barrier_height * s * one_minus * (1.0 - 2.0 * s)
+        rate1 = -well - tilt[n] * 6.0 * s * one_minus
+        diffusion = (s - e) / gamma_dt - rate0[n]
+        rhs[n] = e + dt * ((1.0 - GAMMA) * diffusion + DELTA * rate0[n] + (1.0 - DELTA) * rate1)
+
+
+@numba.njit(cache=True)
+def _exchange_terms(
+    eta: NDArray[np.float64],
+    increment: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    c: NDArray[np.float64],
+    kinetics: tuple[float, float, float],
+    dt: float,
+    rate_constant: NDArray[np.float64],
+    reaction: NDArray[np.float64],
+    source: NDArray[np.float64],
+) -> None:
+    """Per cell (``eta``, ``increment``: ``(n_phases, cells)``): k = k_diss if a_s > c else
+    k_prec, a = βΔt k Σ_j g(η_j), source = -β Σ_j b_j + a a_s (module docstring)."""
+    k_diss, k_prec, beta = kinetics
+    for n in range(c.size):
+        k = k_diss if solid_activity[n] - c[n] > 0.0 else k_prec
+        weight_sum = 0.0
+        increment_sum = 0.0
+        for j in range(eta.shape[0]):
+            e = eta[j, n]
+            weight_sum += 6.0 * e * (1.0 - e)
+            increment_sum += increment[j, n]
+        rate_constant[n] = k
+        reaction[n] = beta * dt * k * weight_sum
+        source[n] = -beta * increment_sum + reaction[n] * solid_activity[n]
+
+
+@numba.njit(cache=True)
+def _finish_exchange(
+    eta: NDArray[np.float64],
+    increment: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    c_new: NDArray[np.float64],
+    rate_constant: NDArray[np.float64],
+    dt: float,
+    eta_new: NDArray[np.float64],
+) -> float:
+    """η_j¹ = ηⁿ_j + b_j - Δt k g(ηⁿ_j)(a_s - c¹) into ``eta_new``; returns max|η¹ - ηⁿ|
+    (NaN if any change is NaN)."""
+    largest = 0.0
+    for j in range(eta.shape[0]):
+        for n in range(c_new.size):
+            e = eta[j, n]
+            change = increment[j, n] - dt * rate_constant[n] * (solid_activity[n] - c_new[n]) * (
+                6.0 * e * (1.0 - e)
+            )
+            eta_new[j, n] = e + change
+            size = abs(change)
+            if size > largest or size != size:  # a NaN stays (no silent NaNs)
+                largest = size
+    return largest
 
 
 def imex_rk2_increment(
@@ -143,21 +232,23 @@ def imex_rk2_increment(
 ) -> NDArray[np.float64]:
     """η¹ - ηⁿ of one ARS(2,2,2) step for every phase (``eta``: ``(n_phases, *grid)``).
 
-    ``tilt`` is the explicit e_d (zeros for the tilt-free part of the coupled scheme).
+    ``tilt`` is the explicit e_d (zeros for the tilt-free part of the coupled scheme). Per
+    phase: one compiled pass for each right-hand side, two Helmholtz solves.
     """
+    eta = np.ascontiguousarray(eta, dtype=float)
     increment = np.empty_like(eta)
     flat_tilt = np.ascontiguousarray(np.broadcast_to(tilt, eta.shape[1:]), dtype=float).ravel()
-    rate0 = np.empty(eta.shape[1:])
-    rate1 = np.empty(eta.shape[1:])
-    diagonal, coefficient = 1.0, GAMMA * dt * kappa
+    rate0 = np.empty(flat_tilt.size)
+    rhs = np.empty(eta.shape[1:])
+    flat_rhs = rhs.reshape(-1)
+    coefficient = GAMMA * dt * kappa
     for j in range(eta.shape[0]):
-        field = np.ascontiguousarray(eta[j])
-        _explicit_rate(field.ravel(), flat_tilt, barrier_height, rate0.reshape(-1))
-        stage = solver.solve(field + GAMMA * dt * rate0, diagonal, coefficient)
-        diffusion = (stage - field) / (GAMMA * dt) - rate0
-        _explicit_rate(stage.ravel(), flat_tilt, barrier_height, rate1.reshape(-1))
-        rhs = field + dt * ((1.0 - GAMMA) * diffusion + DELTA * rate0 + (1.0 - DELTA) * rate1)
-        increment[j] = solver.solve(rhs, diagonal, coefficient) - field
+        field = eta[j]
+        flat_field = field.reshape(-1)
+        _first_stage(flat_field, flat_tilt, barrier_height, GAMMA * dt, rate0, flat_rhs)
+        stage = np.ascontiguousarray(solver.solve(rhs, 1.0, coefficient), dtype=float)
+        _second_stage(flat_field, stage.reshape(-1), rate0, flat_tilt, barrier_height, dt, flat_rhs)
+        np.subtract(solver.solve(rhs, 1.0, coefficient), field, out=increment[j])
     return increment
 
 
@@ -181,18 +272,31 @@ def imex_rk2_step(
     docstring), a linear sink of the solute solve. Either way c¹ - cⁿ = -β Σ_j Δη_j +
     Δt ∇·(κ_c∇c¹), so ∫(c + β Σ_j η_j) is conserved to round-off.
     """
-    k_diss, k_prec, beta = kinetics
-    coupled = prescribed_tilt is None
-    tilt = np.zeros(c.shape) if prescribed_tilt is None else prescribed_tilt
-    increment = imex_rk2_increment(solver, eta, tilt, barrier_height, kappa, dt)
-    if coupled:
-        drive = solid_activity - c
-        k = np.where(drive > 0.0, k_diss, k_prec)
-        weight = 6.0 * eta * (1.0 - eta)
-        reaction = beta * dt * k * weight.sum(axis=0)
-        source = -beta * increment.sum(axis=0) + reaction * solid_activity
-        c_new = diffusion.step(c, dt, source, reaction=reaction)
-        increment -= dt * k * (solid_activity - c_new) * weight
-    else:
+    beta = kinetics[2]
+    eta = np.ascontiguousarray(eta, dtype=float)
+    if prescribed_tilt is not None:
+        increment = imex_rk2_increment(solver, eta, prescribed_tilt, barrier_height, kappa, dt)
         c_new = diffusion.step(c, dt, -beta * increment.sum(axis=0))
-    return eta + increment, c_new, float(np.max(np.abs(increment))) / dt
+        return eta + increment, c_new, float(np.max(np.abs(increment))) / dt
+    increment = imex_rk2_increment(solver, eta, np.zeros(c.shape), barrier_height, kappa, dt)
+    cells = c.size
+    flat_eta, flat_increment = eta.reshape(eta.shape[0], cells), increment.reshape(-1, cells)
+    activity = np.ascontiguousarray(solid_activity, dtype=float).reshape(-1)
+    rate_constant, reaction, source = np.empty(cells), np.empty(cells), np.empty(cells)
+    flat_c = np.ascontiguousarray(c, dtype=float).reshape(-1)
+    _exchange_terms(
+        flat_eta, flat_increment, activity, flat_c, kinetics, dt, rate_constant, reaction, source
+    )
+    shape = c.shape
+    c_new = diffusion.step(c, dt, source.reshape(shape), reaction=reaction.reshape(shape))
+    eta_new = np.empty_like(eta)
+    largest = _finish_exchange(
+        flat_eta,
+        flat_increment,
+        activity,
+        np.ascontiguousarray(c_new, dtype=float).reshape(-1),
+        rate_constant,
+        dt,
+        eta_new.reshape(eta.shape[0], cells),
+    )
+    return eta_new, c_new, largest / dt
