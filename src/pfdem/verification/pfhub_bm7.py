@@ -194,7 +194,7 @@ class _PeriodicDirichletSolver:
             self._factors[coefficient] = factors
         modes = scipy.fft.rfft(rhs, axis=0)
         kernels.tridiagonal_solve(modes, *factors, off)
-        result: NDArray[np.float64] = scipy.fft.irfft(modes, n=self.nx, axis=0, overwrite_x=True)
+        result: NDArray[np.float64] = scipy.fft.irfft(modes, n=self.nx, axis=0)
         return result
 
 
