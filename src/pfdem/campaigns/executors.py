@@ -132,11 +132,15 @@ def _init_worker(threads: int, parent_pid: int) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    numba = sys.modules.get("numba")
     for name in THREAD_ENV_VARS:
         os.environ[name] = str(threads)
-    # Only a main module imported by spawn can have loaded numba already; cap it then too.
-    numba = sys.modules.get("numba")
     if numba is not None:
+        # A main module imported by spawn (the ``pfdem`` script) loaded numba before this
+        # initializer: its pool size is fixed, and numba re-reads the environment at every
+        # compilation, refusing a NUMBA_NUM_THREADS that differs from the launched pool. Keep
+        # the variable at the pool's size and cap the threads in use instead.
+        os.environ["NUMBA_NUM_THREADS"] = str(numba.config.NUMBA_NUM_THREADS)
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
 

@@ -131,7 +131,8 @@ def draw_axis_figure(
             if series["numeric"]:
                 ax.plot(series["x"], series["y"], "o", color=marker_color, ms=4, label=data_label)
             else:
-                ax.plot([str(v) for v in series["x"]], series["y"], "o", color=marker_color, ms=4)
+                categories = [str(v) for v in series["x"]]
+                ax.plot(categories, series["y"], "o", color=marker_color, ms=4, label=data_label)
                 continue
             x = np.asarray(series["x"], dtype=float)
             lo, hi = float(x.min()), float(x.max())
