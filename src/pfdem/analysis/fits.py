@@ -27,7 +27,10 @@ from pfdem.analysis.spiers import (
     fit_spiers,
     fit_spiers_offset,
     fit_spiers_windows,
+    late_local_exponent,
     local_exponents,
+    spiers_summary,
+    strain_levels,
 )
 from pfdem.analysis.theory import SimVsTheory, sim_vs_theory, theory_shape
 
@@ -46,7 +49,10 @@ __all__ = [
     "fit_spiers",
     "fit_spiers_offset",
     "fit_spiers_windows",
+    "late_local_exponent",
     "local_exponents",
     "sim_vs_theory",
+    "spiers_summary",
+    "strain_levels",
     "theory_shape",
 ]

@@ -9,7 +9,12 @@
   the initial indentation d₀/2R);
 - :func:`fit_spiers_windows`: :func:`fit_spiers` over the whole run, ε ≤ 0.05, ε ≤ 0.1 and the
   late part of the run;
-- :func:`local_exponents`: the local slope ``s = d ln ε / d ln t`` and ``n_loc = 1/s - 1``.
+- :func:`local_exponents`: the local slope ``s = d ln ε / d ln t`` and ``n_loc = 1/s - 1``;
+  :func:`late_local_exponent`: its median over the late part of the run, NaN with a reason
+  when that part holds too few strain levels;
+- :func:`spiers_summary`: all of these as the flat ``spiers_*`` keys of a run's summary;
+- :func:`strain_levels`: the history at the couplings (the first point of each run of equal
+  strain), which the windows and the local exponent are computed on.
 
 Every fit reports the correlation r between ε and the fitted ε (the paper's "r ≈ 0.997") and
 95 % confidence intervals (Student's t on the residual degrees of freedom, transformed through
@@ -260,17 +265,37 @@ def fit_spiers_offset(
     )
 
 
+def strain_levels(t: ArrayLike, eps: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The first point of each run of equal strain (points with t > 0 and ε > 0).
+
+    In a PF-DEM run ε changes only when the DEM moves the grain, at a coupling; series rows
+    written more often than the couplings repeat the last value. Across a repeated value the
+    local slope d ln ε / d ln t is 0, or round-off (≈ 1e-13, i.e. n_loc ≈ 1e12), and a window
+    that holds one plateau fits b → 0. Each level keeps the time of its first row, the first
+    time the new strain was seen.
+
+    Returns
+    -------
+    t, eps : the levels, in time order
+    """
+    ta, ea = _history(t, eps)
+    new = np.ones(ta.size, dtype=bool)
+    new[1:] = ea[1:] != ea[:-1]
+    return ta[new], ea[new]
+
+
 def fit_spiers_windows(
     t: ArrayLike, eps: ArrayLike, late_fraction: float = 1.0 / 3.0
 ) -> dict[str, SpiersFit | None]:
-    """:func:`fit_spiers` over :data:`SPIERS_WINDOWS`; None where fewer than 4 points.
+    """:func:`fit_spiers` over :data:`SPIERS_WINDOWS` of the :func:`strain_levels`; None where
+    a window holds fewer than :data:`MIN_POINTS` levels.
 
-    ``"whole"``: every point; ``"eps_le_0.05"``, ``"eps_le_0.1"``: the points with ε ≤ 0.05,
+    ``"whole"``: every level; ``"eps_le_0.05"``, ``"eps_le_0.1"``: the levels with ε ≤ 0.05,
     0.1; ``"late"``: t ≥ (1 - ``late_fraction``) t_end.
     """
     if not 0.0 < late_fraction <= 1.0:
         raise ValueError(f"late_fraction must be in (0, 1], got {late_fraction}")
-    ta, ea = _history(t, eps)
+    ta, ea = strain_levels(t, eps)
     masks = {
         "whole": np.ones(ta.size, dtype=bool),
         "eps_le_0.05": ea <= 0.05,
@@ -300,3 +325,90 @@ def local_exponents(
     with np.errstate(divide="ignore"):
         n_local = np.where(slope > 0, 1.0 / np.where(slope > 0, slope, 1.0) - 1.0, np.nan)
     return ta, slope, n_local
+
+
+def late_local_exponent(
+    t: ArrayLike, eps: ArrayLike, late_fraction: float = 1.0 / 3.0
+) -> tuple[float, str]:
+    """Median of the local exponent ``n_loc = 1/(d ln ε / d ln t) - 1`` over the late window.
+
+    Computed on the :func:`strain_levels` (one point per coupling that moved the grain) with
+    :func:`local_exponents`; the late window is t ≥ (1 - ``late_fraction``) t_end, t_end the
+    last level's time.
+
+    Returns
+    -------
+    n_late, reason : the median and ``""``; or NaN and why (fewer than :data:`MIN_POINTS`
+        levels with a positive slope in the window, e.g. a run with few couplings)
+    """
+    if not 0.0 < late_fraction <= 1.0:
+        raise ValueError(f"late_fraction must be in (0, 1], got {late_fraction}")
+    ta, ea = strain_levels(t, eps)
+    if ta.size < 3:
+        return math.nan, f"the run has {ta.size} strain level(s), fewer than 3"
+    t_loc, _, n_loc = local_exponents(ta, ea)
+    late = (t_loc >= (1.0 - late_fraction) * t_loc.max()) & np.isfinite(n_loc)
+    if late.sum() < MIN_POINTS:
+        return math.nan, (
+            f"the last {late_fraction:.3g} of the run holds {int(late.sum())} strain level(s) "
+            f"with a positive slope, fewer than {MIN_POINTS}"
+        )
+    return float(np.median(n_loc[late])), ""
+
+
+SUMMARY_MIN_LEVELS = 5
+"""Fewest strain levels :func:`spiers_summary` fits."""
+
+
+def spiers_summary(t: ArrayLike, eps: ArrayLike, initial_strain: float) -> dict[str, Any]:
+    """The Spiers fits of one strain history as flat summary keys, on its :func:`strain_levels`.
+
+    ``spiers_n``, ``_k_per_s``, ``_r``, ``_n_ci95``: :func:`fit_spiers` over the whole run (the
+    paper's fit); ``spiers_n_<window>``, ``spiers_r_<window>``, ``spiers_n_ci95_<window>``:
+    :func:`fit_spiers_windows` (windows with too few levels are left out);
+    ``spiers_offset_*``: :func:`fit_spiers_offset` with ε₀ = ``initial_strain``,
+    ``spiers_offset_free_*`` with ε₀ fitted (left out if the fit fails); ``local_n_late``,
+    ``local_n_late_reason``: :func:`late_local_exponent`; ``strain_levels``: the number of
+    levels. Fewer than :data:`SUMMARY_MIN_LEVELS` levels: only ``strain_levels``,
+    ``local_n_late`` = NaN and its reason.
+
+    Parameters
+    ----------
+    t : times [s]
+    eps : strain ε (dimensionless)
+    initial_strain : ε₀ of the finite initial contact, e.g. d₀ / 2R
+    """
+    ta, ea = strain_levels(t, eps)
+    out: dict[str, Any] = {"strain_levels": int(ta.size)}
+    if ta.size < SUMMARY_MIN_LEVELS:
+        out["local_n_late"] = math.nan
+        out["local_n_late_reason"] = (
+            f"the run has {ta.size} strain level(s), fewer than {SUMMARY_MIN_LEVELS}"
+        )
+        return out
+    fit = fit_spiers(ta, ea)
+    out.update(
+        {
+            "spiers_n": fit.n,
+            "spiers_k_per_s": fit.k,
+            "spiers_r": fit.r,
+            "spiers_n_ci95": list(fit.ci95["n"]),
+        }
+    )
+    for name, window in fit_spiers_windows(ta, ea).items():
+        if window is not None:
+            out[f"spiers_n_{name}"] = window.n
+            out[f"spiers_r_{name}"] = window.r
+            out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
+    for key, given in (("spiers_offset", initial_strain), ("spiers_offset_free", None)):
+        try:
+            offset = fit_spiers_offset(ta, ea, initial_strain=given)
+        except (RuntimeError, ValueError) as exc:  # no convergence of the 3-parameter fit
+            out[f"{key}_error"] = str(exc)
+            continue
+        out[f"{key}_n"] = offset.n
+        out[f"{key}_r"] = offset.r
+        out[f"{key}_eps0"] = offset.eps0
+        out[f"{key}_n_ci95"] = list(offset.ci95["n"])
+    out["local_n_late"], out["local_n_late_reason"] = late_local_exponent(ta, ea)
+    return out

@@ -26,14 +26,23 @@ _BENCHMARKS: dict[str, str] = {
     "main_job_startup": "pfdem.bench.startup:startup_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
     "peers": "pfdem.bench.peers:peers_benchmark",
+    "grain_on_plate_precipitation_campaign": (
+        "pfdem.bench.campaigns:precipitation_campaign_benchmark"
+    ),
+    "grain_on_plate_regime_map": "pfdem.bench.campaigns:regime_map_benchmark",
 }
 
 SLOW = frozenset({"section2_reproduction", "packing_iteration"})
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
 
-OPT_IN = SLOW | {"peers"}
-"""Not in the default run: the slow ones and ``peers`` (``pfdem bench --peers``, needs the
-``pfdem[peers]`` extra for FiPy and py-pde; a missing peer is reported as skipped)."""
+CAMPAIGNS = frozenset({"grain_on_plate_precipitation_campaign", "grain_on_plate_regime_map"})
+"""Whole §3 campaigns against their wall-time budgets (30 min, 2 h): run only with ``--only``;
+``--only NAME --quick`` runs a tiny version of the campaign (seconds, no target)."""
+
+OPT_IN = SLOW | CAMPAIGNS | {"peers"}
+"""Not in the default run: the slow ones, the campaigns and ``peers`` (``pfdem bench
+--peers``, needs the ``pfdem[peers]`` extra for FiPy and py-pde; a missing peer is reported
+as skipped)."""
 
 
 def summary_line(name: str, result: dict[str, Any]) -> str:

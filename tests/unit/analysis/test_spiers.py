@@ -10,7 +10,10 @@ from pfdem.analysis.spiers import (
     fit_spiers,
     fit_spiers_offset,
     fit_spiers_windows,
+    late_local_exponent,
     local_exponents,
+    spiers_summary,
+    strain_levels,
 )
 
 
@@ -76,3 +79,51 @@ def test_bad_histories():
         local_exponents([1.0, 2.0], [0.1, 0.2])
     with pytest.raises(ValueError, match="late_fraction"):
         fit_spiers_windows(T, np.sqrt(T), late_fraction=0.0)
+
+
+def staircase(t_rows: np.ndarray, t_couplings: np.ndarray, eps_at: np.ndarray) -> np.ndarray:
+    """ε written at the rows ``t_rows``: the strain of the last coupling at or before each row."""
+    index = np.searchsorted(t_couplings, t_rows, side="right") - 1
+    return np.where(index >= 0, eps_at[np.clip(index, 0, None)], 0.0)
+
+
+DAY = 86400.0
+
+
+def test_strain_levels_keep_the_first_row_of_each_coupling():
+    couplings = np.arange(1, 11) * 0.1 * DAY
+    rows = np.arange(0, 41) * 0.025 * DAY  # four rows per coupling
+    eps = staircase(rows, couplings, np.sqrt(couplings / DAY) * 0.01)
+    t_lev, e_lev = strain_levels(rows, eps)
+    assert e_lev.size == 10 and np.all(np.diff(e_lev) > 0)
+    assert np.allclose(t_lev, couplings)  # rows fall on the couplings here
+
+
+def test_late_local_exponent_of_a_staircase_is_the_law_not_round_off():
+    # n = 1 (ε ∝ √t) sampled at 0.05-day rows while the couplings are 0.1 day apart: the
+    # repeated rows gave slopes of 0 and round-off (n_loc ~ 1e12) before; on the levels the
+    # median is the law's exponent
+    couplings = np.arange(1, 101) * 0.1 * DAY
+    rows = np.arange(0, 201) * 0.05 * DAY + 1.0
+    eps = staircase(rows, couplings, np.sqrt(2e-9 * couplings))
+    n_late, reason = late_local_exponent(rows, eps)
+    assert reason == "" and n_late == pytest.approx(1.0, abs=0.02)
+    summary = spiers_summary(rows, eps, initial_strain=0.0)
+    assert summary["spiers_n"] == pytest.approx(1.0, abs=0.02)
+    assert summary["local_n_late"] == n_late and summary["strain_levels"] == 100
+
+
+def test_late_local_exponent_with_few_couplings_is_nan_with_a_reason():
+    # a 0.6-day run: 6 couplings, 200 rows; the last third holds 3 couplings
+    couplings = np.arange(1, 7) * 0.1 * DAY
+    rows = np.linspace(0.0, 0.6, 201) * DAY
+    eps = staircase(rows, couplings, np.sqrt(2e-9 * couplings))
+    n_late, reason = late_local_exponent(rows, eps)
+    assert np.isnan(n_late) and "fewer than 4" in reason
+    windows = fit_spiers_windows(rows, eps)
+    assert windows["late"] is None and windows["whole"] is not None
+    # two couplings only: no fit at all, and no overflow from a window of one plateau
+    short = staircase(rows[:81], couplings[:2], np.sqrt(2e-9 * couplings[:2]))
+    summary = spiers_summary(rows[:81], short, initial_strain=0.01)
+    assert "spiers_n" not in summary and summary["strain_levels"] == 2
+    assert np.isnan(summary["local_n_late"]) and "fewer than 5" in summary["local_n_late_reason"]

@@ -357,18 +357,14 @@ class GrainOnPlate(Scenario):
         ε ≤ 0.05, ε ≤ 0.1 and the last third of the run, each with r and its 95 % interval;
         ``spiers_offset_n`` the finite-initial-contact law with ε₀ = d₀/2R fixed by the initial
         indentation d₀ and ``spiers_offset_free_n`` with ε₀ fitted; ``local_n_late`` the median
-        of the local exponent 1/(d ln ε/d ln t) - 1 over the last third.
+        of the local exponent 1/(d ln ε/d ln t) - 1 over the last third (NaN, with
+        ``local_n_late_reason``, when it holds too few couplings). All on the strain levels,
+        one per coupling (:func:`pfdem.analysis.spiers.spiers_summary`).
         """
-        from pfdem.analysis.spiers import (
-            fit_spiers,
-            fit_spiers_offset,
-            fit_spiers_windows,
-            local_exponents,
-        )
+        from pfdem.analysis.spiers import spiers_summary
 
         t = np.array([r["time_s"] for r in series])
         eps = np.array([r["strain"] for r in series])
-        keep = (t > 0) & (eps > 0)
         out: dict[str, Any] = {
             "final_strain": float(eps[-1]),
             "final_solid_activity": series[-1]["solid_activity"],
@@ -384,39 +380,12 @@ class GrainOnPlate(Scenario):
             "max_coupling_mass_error": max(r["coupling_mass_error"] for r in series),
             "max_stranded_fraction": max(r["stranded_fraction"] for r in series),
         }
-        if keep.sum() < 5:
-            return out
-        t, eps = t[keep], eps[keep]
-        fit = fit_spiers(t, eps)
-        out.update(
-            {
-                "spiers_n": fit.n,
-                "spiers_k_per_s": fit.k,
-                "spiers_r": fit.r,
-                "spiers_n_ci95": list(fit.ci95["n"]),
-            }
-        )
-        for name, window in fit_spiers_windows(t, eps).items():
-            if window is not None:
-                out[f"spiers_n_{name}"] = window.n
-                out[f"spiers_r_{name}"] = window.r
-                out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
-        depth = self.initial_depth_m(self.s)
-        eps0 = depth / (2 * self.s.grain_radius_m)
-        for key, given in (("spiers_offset", eps0), ("spiers_offset_free", None)):
-            try:
-                offset = fit_spiers_offset(t, eps, initial_strain=given)
-            except (RuntimeError, ValueError) as exc:  # no convergence of the 3-parameter fit
-                log.warning("%s fit failed: %s", key, exc)
-                continue
-            out[f"{key}_n"] = offset.n
-            out[f"{key}_r"] = offset.r
-            out[f"{key}_eps0"] = offset.eps0
-            out[f"{key}_n_ci95"] = list(offset.ci95["n"])
-        t_loc, _, n_loc = local_exponents(t, eps)
-        late = (t_loc >= 2.0 / 3.0 * t_loc.max()) & np.isfinite(n_loc)
-        if late.any():
-            out["local_n_late"] = float(np.median(n_loc[late]))
+        eps0 = self.initial_depth_m(self.s) / (2 * self.s.grain_radius_m)
+        fits = spiers_summary(t, eps, initial_strain=eps0)
+        for key in ("spiers_offset_error", "spiers_offset_free_error"):
+            if key in fits:
+                log.warning("%s fit failed: %s", key.removesuffix("_error"), fits[key])
+        out.update(fits)
         return out
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:

@@ -1,0 +1,188 @@
+"""Grain on plate: the Spiers exponents of two campaign folders over a common window.
+
+A convergence check compares the same cases (same k_prec/k_diss, κ_c map, pore factor, face
+mean) run at two settings, e.g. R/40 against R/80 or the coupling interval halved. Both runs
+are refitted over the same simulated time, t ≤ ``until_s`` (default: the shortest run's end),
+with :func:`pfdem.analysis.spiers.spiers_summary`, the fits every run's ``summary.json`` has,
+and Δn = n(B) − n(A) of the whole-run fit is checked against a tolerance (issue 8: 0.05 for
+the mesh, 0.03 for the coupling interval).
+
+    python -m pfdem.campaigns.grain_on_plate_convergence A B [--until-days D] [--tolerance T]
+        [--a-where KEY=VALUE] [--b-where KEY=VALUE]
+
+``--a-where`` / ``--b-where`` keep only the cases of A / B whose run config has KEY (dotted,
+e.g. ``grain_on_plate.coupling_interval_s``) equal to VALUE, so one folder can hold both
+settings. Prints one markdown table; exit 0 when every matched case is within the tolerance,
+1 otherwise, 2 for bad input (a folder without cases, no case in common).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pfdem.analysis.spiers import spiers_summary
+
+DAY = 86400.0
+QUANTITIES = (
+    ("spiers_n", "n whole"),
+    ("spiers_n_late", "n last third"),
+    ("local_n_late", "local n, last third"),
+    ("spiers_offset_n", "n finite contact"),
+)
+
+
+@dataclass(frozen=True)
+class Refit:
+    """One case refitted over ``t ≤ until_s``: its match key and the fits."""
+
+    key: tuple[str, ...]
+    ratio: float
+    fits: dict[str, Any]
+    final_strain: float
+    mass_error: float
+
+
+def _config_value(config: dict[str, Any], dotted: str) -> Any:
+    value: Any = config
+    for part in dotted.split("."):
+        if not isinstance(value, dict) or part not in value:
+            return None
+        value = value[part]
+    return value
+
+
+def _matches(config: dict[str, Any], where: Sequence[tuple[str, str]]) -> bool:
+    for key, wanted in where:
+        value = _config_value(config, key)
+        if value is None:
+            return False
+        try:
+            if not math.isclose(float(value), float(wanted), rel_tol=1e-9):
+                return False
+        except (TypeError, ValueError):
+            if str(value) != wanted:
+                return False
+    return True
+
+
+def case_runs(folder: Path, where: Sequence[tuple[str, str]] = ()) -> list[Any]:
+    """The completed grain-on-plate cases of a campaign folder that match ``where``."""
+    from pfdem.campaigns.records import load_records
+    from pfdem.plots.grain_on_plate_campaign import load_cases
+
+    _, records = load_records(folder)
+    cases = load_cases(records, folder)
+    configs = [
+        tomllib.loads((c.folder.path / "config.toml").read_text(encoding="utf-8")) for c in cases
+    ]
+    return [c for c, cfg in zip(cases, configs, strict=True) if _matches(cfg, where)]
+
+
+def refit(case: Any, until_s: float) -> Refit:
+    """Refit one case (:class:`pfdem.plots.grain_on_plate_campaign.CaseRun`) over t ≤ until_s."""
+    t, eps = case.series["time_s"], case.series["strain"]
+    keep = t <= until_s * (1.0 + 1e-9)
+    eps0 = float(case.summary.get("spiers_offset_eps0", 0.0))
+    return Refit(
+        key=(f"{case.ratio:.6g}", case.group),
+        ratio=case.ratio,
+        fits=spiers_summary(t[keep], eps[keep], initial_strain=eps0),
+        final_strain=float(eps[keep][-1]),
+        mass_error=float(case.summary.get("mass_balance_relative_error", math.nan)),
+    )
+
+
+def _fmt(value: Any) -> str:
+    return "–" if value is None or not np.isfinite(value) else f"{value:.4f}"
+
+
+def compare(
+    a: list[Any], b: list[Any], until_s: float | None, tolerance: float
+) -> tuple[list[str], bool]:
+    """Markdown lines comparing the matched cases of ``a`` and ``b``, and whether every
+    |Δn| (whole run) ≤ ``tolerance``. Raises ValueError when no case is in common."""
+    ends = [float(c.series["time_s"][-1]) for c in (*a, *b)]
+    window = min(ends) if until_s is None else until_s
+    fits_a = {r.key: r for r in (refit(c, window) for c in a)}
+    fits_b = {r.key: r for r in (refit(c, window) for c in b)}
+    common = sorted(set(fits_a) & set(fits_b), key=lambda k: (k[1], float(k[0])))
+    if not common:
+        raise ValueError(
+            f"no case in common (A: {sorted(fits_a)}, B: {sorted(fits_b)}); "
+            "cases match on k_prec/k_diss, κ_c map, pore factor and face mean"
+        )
+    head = " | ".join(f"{label} A → B" for _, label in QUANTITIES)
+    lines = [
+        f"window: t ≤ {window / DAY:.4g} days; tolerance |Δn whole| ≤ {tolerance:g}",
+        "",
+        f"| k_prec/k_diss | group | {head} | Δn whole | r (B) | ε end A → B | mass error B | ok |",
+        "|---|---|" + "---|" * len(QUANTITIES) + "---|---|---|---|---|",
+    ]
+    all_ok = True
+    for key in common:
+        ra, rb = fits_a[key], fits_b[key]
+        na, nb = ra.fits.get("spiers_n"), rb.fits.get("spiers_n")
+        delta = nb - na if na is not None and nb is not None else math.nan
+        ok = bool(np.isfinite(delta) and abs(delta) <= tolerance)
+        all_ok &= ok
+        cells = [f"{_fmt(ra.fits.get(q))} → {_fmt(rb.fits.get(q))}" for q, _ in QUANTITIES]
+        lines.append(
+            f"| {ra.ratio:g} | {key[1]} | {' | '.join(cells)} | {delta:+.4f} | "
+            f"{_fmt(rb.fits.get('spiers_r'))} | {ra.final_strain:.5f} → {rb.final_strain:.5f} | "
+            f"{rb.mass_error:.2g} | {'yes' if ok else 'NO'} |"
+        )
+    return lines, all_ok
+
+
+def _where(items: Sequence[str] | None, flag: str) -> list[tuple[str, str]]:
+    out = []
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"{flag} takes KEY=VALUE, got {item!r}")
+        out.append((key.strip(), value.strip().strip("'\"")))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m pfdem.campaigns.grain_on_plate_convergence",
+        description="Spiers exponents of two grain-on-plate campaign folders over one window.",
+    )
+    parser.add_argument("a", type=Path, help="campaign folder A (the reference)")
+    parser.add_argument("b", type=Path, help="campaign folder B")
+    parser.add_argument("--until-days", type=float, default=None, help="window end [days]")
+    parser.add_argument("--tolerance", type=float, default=0.05, help="bound on |Δn whole|")
+    parser.add_argument("--a-where", action="append", metavar="KEY=VALUE")
+    parser.add_argument("--b-where", action="append", metavar="KEY=VALUE")
+    args = parser.parse_args(argv)
+    try:
+        if args.until_days is not None and not args.until_days > 0:
+            raise ValueError(f"--until-days must be > 0, got {args.until_days}")
+        if not args.tolerance > 0:
+            raise ValueError(f"--tolerance must be > 0, got {args.tolerance}")
+        a = case_runs(args.a, _where(args.a_where, "--a-where"))
+        b = case_runs(args.b, _where(args.b_where, "--b-where"))
+        for name, cases in (("A", a), ("B", b)):
+            if not cases:
+                raise ValueError(f"{name}: no completed grain-on-plate case matches")
+        until = None if args.until_days is None else args.until_days * DAY
+        lines, ok = compare(a, b, until, args.tolerance)
+    except (OSError, ValueError) as exc:
+        print(f"grain_on_plate_convergence: {exc}", file=sys.stderr)
+        return 2
+    print("\n".join(lines))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""Refitting two grain-on-plate campaigns over one window and checking |Δn|."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pfdem.campaigns.grain_on_plate_convergence import _matches, _where, compare, main
+from pfdem.plots.grain_on_plate_campaign import CaseRun
+
+DAY = 86400.0
+GROUP = "connected, pore ×100, harmonic"
+
+
+def case(ratio: float, n: float, days: float, rows: int) -> CaseRun:
+    t = np.linspace(0.0, days * DAY, rows + 1)
+    eps = np.power((n + 1.0) * 1e-9 * t, 1.0 / (n + 1.0))
+    summary = {"spiers_offset_eps0": 0.045, "mass_balance_relative_error": 1e-11}
+    return CaseRun(ratio, GROUP, {"time_s": t, "strain": eps}, summary, None)  # type: ignore[arg-type]
+
+
+def test_cases_are_refitted_over_the_shorter_run_and_checked():
+    a = [case(0.5, 0.30, 30.0, 200), case(16.0, 0.80, 30.0, 200)]
+    b = [case(0.5, 0.32, 10.0, 200), case(16.0, 0.90, 10.0, 200), case(2.0, 0.4, 10.0, 200)]
+    lines, ok = compare(a, b, None, tolerance=0.05)
+    assert lines[0].startswith("window: t ≤ 10 days")
+    rows = [line for line in lines if line.startswith("| 0.5 ") or line.startswith("| 16 ")]
+    assert len(rows) == 2 and not ok  # ratio 2 is only in B; Δn = 0.10 at 16 fails
+    assert "+0.0200" in rows[0] and rows[0].endswith("yes |")
+    assert "+0.1000" in rows[1] and rows[1].endswith("NO |")
+    assert compare(a[:1], b[:1], 5 * DAY, tolerance=0.05)[1]
+    with pytest.raises(ValueError, match="no case in common"):
+        compare(a[:1], b[2:], None, tolerance=0.05)
+
+
+def test_where_filters_on_the_run_config():
+    config = {"grain_on_plate": {"coupling_interval_s": 4320.0, "diffusivity_map": "authors"}}
+    assert _matches(config, _where(["grain_on_plate.coupling_interval_s=4320"], "--a-where"))
+    assert not _matches(config, [("grain_on_plate.coupling_interval_s", "8640")])
+    assert _matches(config, [("grain_on_plate.diffusivity_map", "authors")])
+    assert not _matches(config, [("grain_on_plate.face_mean", "harmonic")])
+    with pytest.raises(ValueError, match="KEY=VALUE"):
+        _where(["grain_on_plate.coupling_interval_s"], "--a-where")
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    assert main([str(tmp_path / "missing"), str(tmp_path)]) == 2
+    assert main([str(tmp_path), str(tmp_path), "--tolerance", "0"]) == 2
+    assert "tolerance" in capsys.readouterr().err
