@@ -9,10 +9,12 @@ the mesh, 0.03 for the coupling interval).
 
     python -m pfdem.campaigns.grain_on_plate_convergence A B [--until-days D] [--tolerance T]
         [--a-where KEY=VALUE] [--b-where KEY=VALUE]
+    python -m pfdem.campaigns.grain_on_plate_convergence A [--until-days D]   # A's table only
 
 ``--a-where`` / ``--b-where`` keep only the cases of A / B whose run config has KEY (dotted,
 e.g. ``grain_on_plate.coupling_interval_s``) equal to VALUE, so one folder can hold both
-settings. Prints one markdown table; exit 0 when every matched case is within the tolerance,
+settings. Prints one markdown table (A alone: A's cases refitted over the window); exit 0
+when every matched case is within the tolerance,
 1 otherwise, 2 for bad input (a folder without cases, no case in common).
 """
 
@@ -143,6 +145,27 @@ def compare(
     return lines, all_ok
 
 
+def table(cases: list[Any], until_s: float | None) -> list[str]:
+    """Markdown lines of the cases refitted over t ≤ ``until_s`` (default: the shortest run),
+    one row per group and k_prec/k_diss."""
+    window = min(float(c.series["time_s"][-1]) for c in cases) if until_s is None else until_s
+    refits = sorted((refit(c, window) for c in cases), key=lambda r: (r.key[1], r.ratio))
+    head = " | ".join(label for _, label in QUANTITIES)
+    lines = [
+        f"window: t ≤ {window / DAY:.4g} days",
+        "",
+        f"| k_prec/k_diss | group | {head} | r | ε end | mass error |",
+        "|---|---|" + "---|" * len(QUANTITIES) + "---|---|---|",
+    ]
+    for r in refits:
+        cells = " | ".join(_fmt(r.fits.get(q)) for q, _ in QUANTITIES)
+        lines.append(
+            f"| {r.ratio:g} | {r.key[1]} | {cells} | {_fmt(r.fits.get('spiers_r'))} | "
+            f"{r.final_strain:.5f} | {r.mass_error:.2g} |"
+        )
+    return lines
+
+
 def _where(items: Sequence[str] | None, flag: str) -> list[tuple[str, str]]:
     out = []
     for item in items or []:
@@ -159,7 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Spiers exponents of two grain-on-plate campaign folders over one window.",
     )
     parser.add_argument("a", type=Path, help="campaign folder A (the reference)")
-    parser.add_argument("b", type=Path, help="campaign folder B")
+    parser.add_argument("b", type=Path, nargs="?", help="campaign folder B (omit: A's table)")
     parser.add_argument("--until-days", type=float, default=None, help="window end [days]")
     parser.add_argument("--tolerance", type=float, default=0.05, help="bound on |Δn whole|")
     parser.add_argument("--a-where", action="append", metavar="KEY=VALUE")
@@ -170,13 +193,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"--until-days must be > 0, got {args.until_days}")
         if not args.tolerance > 0:
             raise ValueError(f"--tolerance must be > 0, got {args.tolerance}")
+        until = None if args.until_days is None else args.until_days * DAY
         a = case_runs(args.a, _where(args.a_where, "--a-where"))
-        b = case_runs(args.b, _where(args.b_where, "--b-where"))
-        for name, cases in (("A", a), ("B", b)):
+        b = [] if args.b is None else case_runs(args.b, _where(args.b_where, "--b-where"))
+        for name, cases in (("A", a), ("B", b if args.b is not None else a)):
             if not cases:
                 raise ValueError(f"{name}: no completed grain-on-plate case matches")
-        until = None if args.until_days is None else args.until_days * DAY
-        lines, ok = compare(a, b, until, args.tolerance)
+        if args.b is None:
+            lines, ok = table(a, until), True
+        else:
+            lines, ok = compare(a, b, until, args.tolerance)
     except (OSError, ValueError) as exc:
         print(f"grain_on_plate_convergence: {exc}", file=sys.stderr)
         return 2

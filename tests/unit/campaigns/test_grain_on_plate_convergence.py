@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pfdem.campaigns.grain_on_plate_convergence import _matches, _where, compare, main
+from pfdem.campaigns.grain_on_plate_convergence import _matches, _where, compare, main, table
 from pfdem.plots.grain_on_plate_campaign import CaseRun
 
 DAY = 86400.0
@@ -47,3 +47,10 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert main([str(tmp_path / "missing"), str(tmp_path)]) == 2
     assert main([str(tmp_path), str(tmp_path), "--tolerance", "0"]) == 2
     assert "tolerance" in capsys.readouterr().err
+
+
+def test_table_of_one_campaign_refits_over_the_window():
+    lines = table([case(0.5, 0.30, 30.0, 200), case(16.0, 0.80, 30.0, 200)], 10 * DAY)
+    assert lines[0] == "window: t ≤ 10 days" and len(lines) == 6
+    assert lines[4].startswith("| 0.5 | " + GROUP + " | 0.3000 ")
+    assert lines[5].startswith("| 16 | " + GROUP + " | 0.8000 ")
