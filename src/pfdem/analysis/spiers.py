@@ -39,6 +39,9 @@ SPIERS_WINDOWS = ("whole", "eps_le_0.05", "eps_le_0.1", "late")
 MIN_POINTS = 4
 """Fewest points a window needs to be fitted."""
 
+LOG_FLOAT_MAX = math.log(np.finfo(float).max)
+"""Largest ln of a finite float (a Spiers k beyond it is not a fit)."""
+
 
 @dataclass(frozen=True)
 class SpiersFit:
@@ -113,8 +116,15 @@ def fit_spiers(t: ArrayLike, eps: ArrayLike) -> SpiersFit:
         raise ValueError("Spiers fit needs at least three points with t > 0 and eps > 0")
     power = fit_power(ta, ea)
     a, b = power.params["a"], power.params["b"]
+    # ln k = ln(a)/b + ln b: a strain that barely grows (b -> 0) gives a k beyond floats.
+    log_k = math.log(a) / b + math.log(b) if a > 0.0 and b > 0.0 else math.inf
+    if not log_k < LOG_FLOAT_MAX:
+        raise ValueError(
+            f"the strain does not grow as a power of time (fitted eps = a t^b with a = {a:.3g}, "
+            f"b = {b:.3g}): no Spiers fit (b must be > 0 and k = b a^(1/b) finite)"
+        )
     n = 1.0 / b - 1.0
-    k = a ** (1.0 / b) * b
+    k = math.exp(log_k)
     # Delta method: dn/db = -1/b²; ln k = ln(a)/b + ln b, so dk/da = k/(a b) and
     # dk/db = k (1/b - ln(a)/b²).
     se_a, se_b = power.stderr["a"], power.stderr["b"]
@@ -288,7 +298,8 @@ def fit_spiers_windows(
     t: ArrayLike, eps: ArrayLike, late_fraction: float = 1.0 / 3.0
 ) -> dict[str, SpiersFit | None]:
     """:func:`fit_spiers` over :data:`SPIERS_WINDOWS` of the :func:`strain_levels`; None where
-    a window holds fewer than :data:`MIN_POINTS` levels.
+    a window holds fewer than :data:`MIN_POINTS` levels or its strain does not grow as a power
+    of time.
 
     ``"whole"``: every level; ``"eps_le_0.05"``, ``"eps_le_0.1"``: the levels with ε ≤ 0.05,
     0.1; ``"late"``: t ≥ (1 - ``late_fraction``) t_end.
@@ -302,10 +313,13 @@ def fit_spiers_windows(
         "eps_le_0.1": ea <= 0.1,
         "late": ta >= (1.0 - late_fraction) * (ta.max() if ta.size else 0.0),
     }
-    return {
-        name: fit_spiers(ta[mask], ea[mask]) if mask.sum() >= MIN_POINTS else None
-        for name, mask in masks.items()
-    }
+    fits: dict[str, SpiersFit | None] = {}
+    for name, mask in masks.items():
+        try:
+            fits[name] = fit_spiers(ta[mask], ea[mask]) if mask.sum() >= MIN_POINTS else None
+        except ValueError:  # that window's strain does not grow as a power of time
+            fits[name] = None
+    return fits
 
 
 def local_exponents(
@@ -386,7 +400,12 @@ def spiers_summary(t: ArrayLike, eps: ArrayLike, initial_strain: float) -> dict[
             f"the run has {ta.size} strain level(s), fewer than {SUMMARY_MIN_LEVELS}"
         )
         return out
-    fit = fit_spiers(ta, ea)
+    try:
+        fit = fit_spiers(ta, ea)
+    except ValueError as exc:
+        out["spiers_error"] = str(exc)
+        out["local_n_late"], out["local_n_late_reason"] = math.nan, str(exc)
+        return out
     out.update(
         {
             "spiers_n": fit.n,

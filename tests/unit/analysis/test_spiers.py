@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -127,3 +129,16 @@ def test_late_local_exponent_with_few_couplings_is_nan_with_a_reason():
     summary = spiers_summary(rows[:81], short, initial_strain=0.01)
     assert "spiers_n" not in summary and summary["strain_levels"] == 2
     assert np.isnan(summary["local_n_late"]) and "fewer than 5" in summary["local_n_late_reason"]
+
+
+def test_a_strain_that_does_not_grow_is_no_spiers_fit_and_no_crash():
+    """ε = a t^b with b <= 0 (a contact that stopped, or shrinks a little) has no Spiers law:
+    k = b a^(1/b) used to overflow; now a clear error, and the summary records it instead of
+    failing the run's end."""
+    t = np.linspace(1.0, 10.0, 12) * 3600.0
+    eps = 1e-3 * (t / t[0]) ** -1e-4
+    with pytest.raises(ValueError, match="does not grow as a power of time"):
+        fit_spiers(t, eps)
+    summary = spiers_summary(t, eps, initial_strain=1e-3)
+    assert "does not grow" in summary["spiers_error"]
+    assert math.isnan(summary["local_n_late"])
