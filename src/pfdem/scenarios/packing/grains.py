@@ -29,7 +29,18 @@ from pfdem.config import ConfigError
 from pfdem.dem import ContactLaw, DEMInputError, Polygon
 from pfdem.scenarios.packing.config import PackingSection
 
-__all__ = ["contact_law", "load_grains", "read_grains_file", "validate_grains"]
+__all__ = [
+    "contact_law",
+    "load_grains",
+    "mean_equivalent_radius_m",
+    "read_grains_file",
+    "validate_grains",
+]
+
+
+def mean_equivalent_radius_m(grains: list[Polygon]) -> float:
+    """R̄ (m): the mean of the grains' equivalent radii √(A/π)."""
+    return float(np.mean([math.sqrt(g.area / math.pi) for g in grains]))
 
 
 def contact_law(s: PackingSection, mean_radius_m: float) -> ContactLaw:

@@ -6,7 +6,9 @@ plate to a box of grains (docs/packing.md):
 1. a polygon per grain from its own η_j (:func:`grain_polygon` on the grain's box);
 2. DEM equilibrium of all grains, translation and rotation free, friction on, between fixed
    side walls and floor under a force-controlled piston (F = σ W t; volume law with
-   k_n = 2σ/(f π R̄), walls ``wall_stiffness_ratio`` × k_n);
+   k_n = 2σ/(f π R̄), walls ``wall_stiffness_ratio`` × k_n; the DEM walls reach out of the
+   grid, and a grain whose overlap with a wall is deeper than the grid's walls hold stops the
+   run, :mod:`.walls`);
 3. each η_j moved by its grain's own rigid motion (:class:`GrainBoxes.move`);
 4. per contact pair, the zone (grain–grain: both η ≥ η_criterion; grain–wall: η ≥ η_criterion
    inside the wall), its width S_c/t across the DEM normal, P = F_n/S_c, a_s = exp(P V_m/RT)
@@ -41,9 +43,15 @@ from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
-from pfdem.scenarios.packing.box import grain_pad, grid_shape, wall_cells
+from pfdem.scenarios.packing.box import (
+    grain_pad,
+    grid_shape,
+    overlap_reserve_m,
+    tail_cells,
+    wall_cells,
+)
 from pfdem.scenarios.packing.config import PackingSection
-from pfdem.scenarios.packing.grains import contact_law, load_grains
+from pfdem.scenarios.packing.grains import contact_law, load_grains, mean_equivalent_radius_m
 from pfdem.scenarios.packing.phase_maps import (
     GrainBoxes,
     colour_grains,
@@ -56,6 +64,7 @@ from pfdem.scenarios.packing.rearrangement import (
     series_measures,
     strong_network,
 )
+from pfdem.scenarios.packing.walls import BoxWalls
 
 BoolArray = NDArray[np.bool_]
 WALLS = ("floor", "left", "right", "piston")
@@ -96,19 +105,28 @@ class Packing(Scenario):
         w = config.phase_field.interface_width_cells
         grains, width = load_grains(s)
         self.n_grains = len(grains)
-        self.mean_radius_m = float(np.mean([math.sqrt(g.area / math.pi) for g in grains]))
+        self.mean_radius_m = mean_equivalent_radius_m(grains)
         self.law = contact_law(s, self.mean_radius_m)
-        self.wall_cells = nw = wall_cells(w)
+        self.overlap_reserve_m = overlap_reserve_m(s.dem_overlap_fraction, self.mean_radius_m)
+        self.wall_cells = nw = wall_cells(w, dx, self.overlap_reserve_m)
+        self.tail_cells = tail_cells(w)
         self.pad = grain_pad(w)
         self.inner_cells = math.ceil(width / dx - 1e-9)
         self.width_m = self.inner_cells * dx
         top = max(float(g.vertices[:, 1].max()) for g in grains)
-        nx, ny = grid_shape(w, dx, width, top)
+        nx, ny = grid_shape(w, dx, width, top, self.overlap_reserve_m)
         self.grid = Grid((nx, ny), 1.0, "cartesian")
         self.offset_m = np.array([nw * dx, nw * dx])
         self.piston_y_m = nw * dx + top
         self.reference_height_m = 0.0
         cells = [Polygon((g.vertices + self.offset_m) / dx) for g in grains]
+        self.walls = BoxWalls((nx, ny), nw, self.tail_cells, dx, self.mean_radius_m)
+        hit = self.walls.first_penetration([g.vertices * dx for g in cells], self.piston_y_m)
+        if hit is not None:
+            raise ConfigError(
+                f"packing: {hit.describe(nw, self.overlap_reserve_m)} before the first "
+                f"coupling; lower packing.dem_overlap_fraction (now {s.dem_overlap_fraction:g})"
+            )
         boxes, maps = [], []
         for g in cells:
             box, eta_j = raster_grain(g, self.grid.shape, self.pad, params.kappa,
@@ -161,6 +179,7 @@ class Packing(Scenario):
             grains = read_grains_file(s.grains_file)
             width = s.box_width_m
             top = max(float(g.vertices[:, 1].max()) for g in grains) if grains else 0.0
+            radius = mean_equivalent_radius_m(grains) if grains else s.mean_radius_m
         else:
             from pfdem.dem import PackingSpec
             from pfdem.dem.generator import irregular_grains
@@ -172,7 +191,9 @@ class Packing(Scenario):
             grains, width, grid_top = irregular_grains(spec)
             area = sum(g.area for g in grains)
             top = min(grid_top, area / (width * (1.0 - PACKED_POROSITY_BOUND)))
-        nx, ny = grid_shape(w, s.cell_size_m, width, top)
+            radius = mean_equivalent_radius_m(grains)  # packing moves them rigidly
+        reserve = overlap_reserve_m(s.dem_overlap_fraction, radius)
+        nx, ny = grid_shape(w, s.cell_size_m, width, top, reserve)
         return nx * ny
 
     # -- geometry -----------------------------------------------------------------------------
@@ -188,22 +209,6 @@ class Packing(Scenario):
             "right": i >= nx - nw,
             "piston": (y >= self.piston_y_m) & inner,
         }
-
-    def _wall_bodies(self) -> list[Any]:
-        from pfdem.dem import plate
-
-        nx, ny = self.grid.shape
-        nw, dx = self.wall_cells, self.s.cell_size_m
-        x0, x1 = nw * dx, (nx - nw) * dx
-        force = self.s.stress_pa * self.width_m * self.s.thickness_m
-        return [
-            plate(0.0, nx * dx, 0.0, nw * dx, name="floor"),
-            plate(0.0, x0, 0.0, ny * dx, name="left"),
-            plate(x1, nx * dx, 0.0, ny * dx, name="right"),
-            plate(x0, x1, self.piston_y_m, self.piston_y_m + nw * dx,
-                  density=self.s.grain_density_kg_per_m3, blocked_dofs=("x", "rotation"),
-                  applied_force=(0.0, -force), name="piston"),
-        ]  # fmt: skip
 
     # -- the coupling loop --------------------------------------------------------------------
     def grain_polygons_m(self) -> list[NDArray[np.float64]]:
@@ -222,9 +227,9 @@ class Packing(Scenario):
         s = self.s
         bodies = [Body(Polygon(v), density=s.grain_density_kg_per_m3, name=f"grain {k}")
                   for k, v in enumerate(polygons)]  # fmt: skip
-        bodies += self._wall_bodies()
-        system = DEMSystem(bodies, self.law, s.thickness_m, local_damping=0.7)
         force = s.stress_pa * self.width_m * s.thickness_m
+        bodies += self.walls.dem_bodies(self.piston_y_m, force, s.grain_density_kg_per_m3)
+        system = DEMSystem(bodies, self.law, s.thickness_m, local_damping=0.7)
         result = relax_to_equilibrium(
             system, force, monitor_body=self.n_grains + 3,
             max_iterations=s.dem_max_iterations,
@@ -261,6 +266,17 @@ class Packing(Scenario):
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
         system = self.dem_equilibrium(self.grain_polygons_m())
+        piston_y = float(system.polygon(self.n_grains + 3).vertices[:, 1].min())
+        polygons = [system.polygon(j).vertices for j in range(self.n_grains)]
+        if (hit := self.walls.first_penetration(polygons, piston_y)) is not None:
+            raise PackingDEMError(
+                "WALL_PENETRATION",
+                f"{hit.describe(self.wall_cells, self.overlap_reserve_m)} at the DEM equilibrium"
+                f" of t = {self.time_s:.6g} s (coupling {self.couplings}); stiffer contacts hold"
+                f" it: lower packing.dem_overlap_fraction (now {s.dem_overlap_fraction:g}) or "
+                f"raise packing.wall_stiffness_ratio (now {s.wall_stiffness_ratio:g}); the run "
+                "stops and keeps its last good checkpoint",
+            )
         self.dem_frame = DEMFrame.from_system(system)
         before = float(model.eta.sum())
         boxes = np.array([polygon_box(system.polygon(j).vertices / dx, self.grid.shape, self.pad)
