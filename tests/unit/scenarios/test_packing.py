@@ -205,6 +205,24 @@ def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
     assert 0.5 < s["mean_strong_force_share"] <= 1.0
     assert s["mean_p90_over_p10"] >= 1.0
     assert 0 < s["largest_strain_step_share"] <= 1.0
+    # each coupling's row is at the end of the step reaching k × the interval, on a fixed
+    # schedule, and holds the new equilibrium; the creep law is fitted on those rows only
+    from pfdem.scenarios.packing.rearrangement import coupling_rows
+
+    first = coupling_rows(series["couplings"])
+    times = series["time_s"][first]
+    k = np.arange(times.size)
+    assert np.all(times >= k * 8640.0 - 1e-6) and np.all(times < k * 8640.0 + 2000.0)
+    assert np.all(np.diff(series["axial_strain"][first]) != 0.0)
+    assert s["spiers_points"] == s["couplings"] - 1  # t = 0 is dropped
+
+
+def test_run_stops_at_the_axial_strain(examples_dir, tmp_path):
+    result = pfdem.run(examples_dir / "packing.toml", tmp_path / "s",
+                       [*SHORT, "packing.stop_axial_strain=0.002"])  # fmt: skip
+    assert "reached packing.stop_axial_strain" in result.summary["stop_reason"]
+    assert 0.002 <= result.summary["final_axial_strain"] < 0.01
+    assert result.summary["couplings"] == 2  # the second equilibrium passes 0.2 %
 
 
 def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monkeypatch):

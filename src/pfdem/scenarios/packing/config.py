@@ -66,6 +66,10 @@ class PackingSection(Section):
     coupling_interval_s: float = param(
         8640.0, doc="phase-field time between two DEM equilibria [s]", gt=0.0
     )
+    stop_axial_strain: float = param(
+        0.0, doc="stop the run once the axial strain reaches it (0: run to end_time) [-]",
+        ge=0.0, lt=1.0,
+    )  # fmt: skip
     dem_max_iterations: int = param(50000, doc="iteration cap of each DEM equilibrium", ge=100)
 
     def validate_with(self, config: Config) -> None:

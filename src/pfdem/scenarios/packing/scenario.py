@@ -60,6 +60,7 @@ from pfdem.scenarios.packing.phase_maps import (
 )
 from pfdem.scenarios.packing.rearrangement import (
     contact_changes,
+    coupling_rows,
     pair_array,
     series_measures,
     strong_network,
@@ -367,17 +368,32 @@ class Packing(Scenario):
         }
         self.couplings += 1
 
-    def before_step(self, dt: float) -> None:
+    def after_step(self) -> None:
+        """Couple at the end of the step that reaches the next coupling time, so that the
+        series row of that time holds the new equilibrium; the schedule is fixed (k × the
+        interval), not restarted from the step's end."""
         if self.model.time >= self.next_coupling * (1 - 1e-12):
             self.couple()
-            self.next_coupling = self.model.time + self.scaling.time_to_internal(
-                self.s.coupling_interval_s
-            )
+            interval = self.scaling.time_to_internal(self.s.coupling_interval_s)
+            while self.next_coupling <= self.model.time * (1 + 1e-12):
+                self.next_coupling += interval
+
+    def should_stop(self) -> str | None:
+        strain = self.axial_strain()
+        if self.s.stop_axial_strain > 0.0 and strain >= self.s.stop_axial_strain:
+            return f"axial strain {strain:.4g} reached packing.stop_axial_strain"
+        return None
 
     def mass_sources(self) -> float:
         return self.remap_mass
 
     # -- measures -----------------------------------------------------------------------------
+    def axial_strain(self) -> float:
+        """Piston travel since the first equilibrium / the sample height then (0 before)."""
+        if self.reference_height_m <= 0.0:
+            return 0.0
+        return (self.reference_height_m - self.height_m()) / self.reference_height_m
+
     def height_m(self) -> float:
         """Sample height: piston face above the floor (m)."""
         return self.piston_y_m - self.wall_cells * self.s.cell_size_m
@@ -398,7 +414,8 @@ class Packing(Scenario):
         total = self.model.conserved_mass()
         return {
             "time_s": self.time_s,
-            "axial_strain": (self.reference_height_m - h) / self.reference_height_m,
+            "axial_strain": self.axial_strain(),
+            "couplings": float(self.couplings),
             "porosity": 1.0 - self.solid_area_m2() / (self.width_m * h),
             "height_m": h,
             "solid_area_m2": self.solid_area_m2(),
@@ -431,10 +448,14 @@ class Packing(Scenario):
         }
         if "contacts_made" in series[0]:
             out.update(series_measures({k: np.array([r[k] for r in series]) for k in series[0]}))
+        if "couplings" in series[0]:  # the coupling instants (older series: every row)
+            keep &= coupling_rows(np.array([r["couplings"] for r in series]))
+            if (every := (t > 0) & (eps > 0)).sum() >= 4:
+                out["spiers_n_every_row"] = fit_spiers(t[every], eps[every]).n
         if keep.sum() >= 4:
             fit = fit_spiers(t[keep], eps[keep])
             out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r,
-                        "spiers_r2": fit.r**2})  # fmt: skip
+                        "spiers_r2": fit.r**2, "spiers_points": int(keep.sum())})  # fmt: skip
         return out
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
