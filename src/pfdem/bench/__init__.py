@@ -22,13 +22,14 @@ _BENCHMARKS: dict[str, str] = {
     "imex_bm7": "pfdem.bench.imex:imex_bm7_benchmark",
     "dem_step": "pfdem.bench.dem:dem_benchmark",
     "packing_iteration": "pfdem.bench.packing:packing_benchmark",
+    "packing_creep": "pfdem.bench.packing_creep:packing_creep_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
     "main_job_startup": "pfdem.bench.startup:startup_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
     "peers": "pfdem.bench.peers:peers_benchmark",
 }
 
-SLOW = frozenset({"section2_reproduction", "packing_iteration"})
+SLOW = frozenset({"section2_reproduction", "packing_iteration", "packing_creep"})
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
 
 OPT_IN = SLOW | {"peers"}
