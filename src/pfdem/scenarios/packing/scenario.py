@@ -51,6 +51,7 @@ from pfdem.scenarios.packing.box import (
     wall_cells,
 )
 from pfdem.scenarios.packing.config import PackingSection
+from pfdem.scenarios.packing.creep_fits import creep_fits
 from pfdem.scenarios.packing.grains import contact_law, load_grains, mean_equivalent_radius_m
 from pfdem.scenarios.packing.phase_maps import (
     GrainBoxes,
@@ -60,7 +61,6 @@ from pfdem.scenarios.packing.phase_maps import (
 )
 from pfdem.scenarios.packing.rearrangement import (
     contact_changes,
-    coupling_rows,
     pair_array,
     series_measures,
     strong_network,
@@ -425,11 +425,8 @@ class Packing(Scenario):
         }
 
     def summary(self, series: list[dict[str, float]]) -> dict[str, Any]:
-        from pfdem.analysis.fits import fit_spiers
-
         t = np.array([r["time_s"] for r in series])
         eps = np.array([r["axial_strain"] for r in series])
-        keep = (t > 0) & (eps > 0)
         out: dict[str, Any] = {
             "n_grains": self.n_grains,
             "order_parameters": int(self.model.eta.shape[0]),
@@ -448,14 +445,8 @@ class Packing(Scenario):
         }
         if "contacts_made" in series[0]:
             out.update(series_measures({k: np.array([r[k] for r in series]) for k in series[0]}))
-        if "couplings" in series[0]:  # the coupling instants (older series: every row)
-            keep &= coupling_rows(np.array([r["couplings"] for r in series]))
-            if (every := (t > 0) & (eps > 0)).sum() >= 4:
-                out["spiers_n_every_row"] = fit_spiers(t[every], eps[every]).n
-        if keep.sum() >= 4:
-            fit = fit_spiers(t[keep], eps[keep])
-            out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r,
-                        "spiers_r2": fit.r**2, "spiers_points": int(keep.sum())})  # fmt: skip
+        couplings = np.array([r["couplings"] for r in series]) if "couplings" in series[0] else None
+        out.update(creep_fits(t, eps, couplings))
         return out
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
