@@ -17,11 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pfdem.config import Config, ConfigError
-from pfdem.phasefield.tilt import (
-    METASTABILITY_LIMIT,
-    TRAVELLING_WAVE_LIMIT,
-    largest_coupled_tilt,
-)
+from pfdem.phasefield.tilt import largest_coupled_tilt, tilt_warning
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import kinetic_factor
@@ -150,15 +146,6 @@ def check_coupling_interval(config: Config) -> None:
         )
 
 
-TILT_EVIDENCE = (
-    "a flat front with a steep leading edge then departs from the travelling wave: measured "
-    "speed -3 % at 0.8 h, -7 % at h, -44 % at 4 h against 3 L e sqrt(2 kappa/h) "
-    "(docs/verification.md, 'Tilt range')"
-)
-"""The measured departure quoted in the tilt warning (``python -m pfdem.verification.tilt_range``,
-w = 12, steps of 0.1 x the stability step, 24 thicknesses of travel)."""
-
-
 def tilt_estimate(config: Config) -> tuple[float, str] | None:
     """Largest |e_d| the run may apply and the keys and values that set it; None if unknown.
 
@@ -200,18 +187,10 @@ def tilt_warnings(config: Config) -> list[str]:
     kinetics no longer hold (:data:`~pfdem.phasefield.tilt.TRAVELLING_WAVE_LIMIT`).
     """
     found = tilt_estimate(config)
-    h = config.phase_field.barrier_height
-    bound = TRAVELLING_WAVE_LIMIT * h
-    if found is None or found[0] <= bound:
+    if found is None:
         return []
-    estimate, keys = found
-    return [
-        f"the tilt may reach |e_d| = {estimate:.4g} ({keys}), beyond the travelling-wave "
-        f"range |e_d| <= 2h/3 = {bound:.4g} (phase_field.barrier_height = {h!r}; the "
-        f"metastable well already disappears at h/3 = {METASTABILITY_LIMIT * h:.4g}): "
-        f"{TILT_EVIDENCE}; to stay inside, lower the keys above or raise "
-        "phase_field.barrier_height"
-    ]
+    text = tilt_warning(found[0], found[1], config.phase_field.barrier_height)
+    return [] if text is None else [text]
 
 
 def check_config(config: Config) -> list[str]:

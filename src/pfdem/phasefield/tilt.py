@@ -75,3 +75,34 @@ def largest_coupled_tilt(k_diss: float, k_prec: float, solid_activity_max: float
     solid_activity_max : largest a_s of the run (dimensionless, >= 1)
     """
     return max(k_diss * solid_activity_max, k_prec * max(solid_activity_max - 1.0, 0.0))
+
+
+TILT_EVIDENCE = (
+    "a flat front with a steep leading edge then departs from the travelling wave: measured "
+    "speed -3 % at 0.8 h, -7 % at h, -44 % at 4 h against 3 L e sqrt(2 kappa/h) "
+    "(docs/verification.md, 'Tilt range')"
+)
+"""The measured departure quoted in the tilt warning (``python -m pfdem.verification.tilt_range``,
+w = 12, steps of 0.1 x the stability step, 24 thicknesses of travel)."""
+
+
+def tilt_warning(estimate: float, keys: str, barrier_height: float) -> str | None:
+    """The warning for a tilt |e_d| = ``estimate`` beyond :data:`TRAVELLING_WAVE_LIMIT` · h,
+    naming what sets it (``keys``); None inside the range.
+
+    Parameters
+    ----------
+    estimate : largest |e_d| of the run (dimensionless, as h)
+    keys : the config keys and values (or measured quantities) that set the estimate
+    barrier_height : h of the double well (``phase_field.barrier_height``)
+    """
+    bound = TRAVELLING_WAVE_LIMIT * barrier_height
+    if estimate <= bound:
+        return None
+    return (
+        f"the tilt may reach |e_d| = {estimate:.4g} ({keys}), beyond the travelling-wave "
+        f"range |e_d| <= 2h/3 = {bound:.4g} (phase_field.barrier_height = {barrier_height!r}; "
+        f"the metastable well already disappears at h/3 = "
+        f"{METASTABILITY_LIMIT * barrier_height:.4g}): {TILT_EVIDENCE}; to stay inside, lower "
+        "the keys above or raise phase_field.barrier_height"
+    )

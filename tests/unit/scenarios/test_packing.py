@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import numpy as np
 import pytest
@@ -284,3 +285,24 @@ def test_dem_that_does_not_converge_stops_the_run_with_its_checkpoint(
     monkeypatch.setattr(module.Packing, "dem_equilibrium", original)
     resumed = pfdem.api.resume(out, progress=False)
     assert resumed.summary["status"] == "completed"
+
+
+def test_each_coupling_bounds_the_tilt_and_warns_beyond_the_travelling_wave(examples_dir, caplog):
+    """The packing's a_s exists only after a DEM equilibrium: the coupling bounds |e_d| by
+    max(k_diss a_s,max, k_prec (a_s,max - 1)) and warns (once) beyond 2h/3."""
+    quiet = Packing(load_config(examples_dir / "packing.toml", QUIET))
+    with caplog.at_level(logging.WARNING, logger="pfdem.scenarios.packing.scenario"):
+        quiet.couple()
+    p, a_max = quiet.model.params, float(quiet.model.solid_activity.max())
+    expected = max(p.k_diss * a_max, p.k_prec * (a_max - 1.0)) / p.barrier_height
+    assert quiet.contact["largest_tilt_over_barrier"] == pytest.approx(expected, rel=1e-12)
+    assert expected < 2.0 / 3.0 and not caplog.records  # the example stays inside
+
+    fast = Packing(load_config(examples_dir / "packing.toml", [*QUIET, "chemistry.k_diss=0.05"]))
+    with caplog.at_level(logging.WARNING, logger="pfdem.scenarios.packing.scenario"):
+        fast.couple()
+        fast.couple()
+    assert fast.contact["largest_tilt_over_barrier"] > 2.0 / 3.0
+    (record,) = [r for r in caplog.records if "travelling-wave" in r.getMessage()]
+    assert "chemistry.k_diss = 0.05" in record.getMessage()
+    assert "packing.stress_pa" in record.getMessage()

@@ -37,3 +37,11 @@ def test_series_without_a_couplings_column_fit_every_row():
     fits = creep_fits(t, eps, None)
     assert fits["spiers_n"] == fits["spiers_n_every_row"]
     assert creep_fits(t[:3], eps[:3], None) == {}  # too few points: no fit
+
+
+def test_a_packing_strain_that_does_not_grow_gives_an_error_key_not_a_crash():
+    t, eps, count = staircase(0.5, 1e-7, 8640.0, 12, 2)
+    shrinking = eps[-1] * (t[-1] / np.maximum(t, t[2])) ** 1e-3  # falls a little with time
+    fits = creep_fits(t, shrinking, count)
+    assert "does not grow" in fits["spiers_error"]
+    assert "spiers_n" not in fits

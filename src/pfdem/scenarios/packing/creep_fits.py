@@ -46,12 +46,16 @@ def creep_fits(
     every = (t > 0) & (eps > 0)
     keep = every & (coupling_rows(couplings) if couplings is not None else True)
     out: dict[str, Any] = {}
-    if every.sum() >= MIN_POINTS:
-        out["spiers_n_every_row"] = fit_spiers(t[every], eps[every]).n
-    if keep.sum() < MIN_POINTS:
+    try:
+        if every.sum() >= MIN_POINTS:
+            out["spiers_n_every_row"] = fit_spiers(t[every], eps[every]).n
+        if keep.sum() < MIN_POINTS:
+            return out
+        tk, ek = t[keep], eps[keep]
+        fit = fit_spiers(tk, ek)
+    except ValueError as exc:  # a strain that does not grow as a power of time
+        out["spiers_error"] = str(exc)
         return out
-    tk, ek = t[keep], eps[keep]
-    fit = fit_spiers(tk, ek)
     out.update({"spiers_n": fit.n, "spiers_k_per_s": fit.k, "spiers_r": fit.r,
                 "spiers_r2": fit.r**2, "spiers_n_ci95": list(fit.ci95["n"]),
                 "spiers_points": int(keep.sum())})  # fmt: skip

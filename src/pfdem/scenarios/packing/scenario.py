@@ -25,6 +25,7 @@ strain is the piston's travel over the sample height at the first equilibrium.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -43,6 +44,7 @@ from pfdem.grid import Grid
 from pfdem.io.run_data import Snapshot
 from pfdem.io.run_folder import FieldSpec
 from pfdem.phasefield.activity import solid_activity
+from pfdem.phasefield.tilt import tilt_warning
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.packing.box import (
@@ -53,6 +55,7 @@ from pfdem.scenarios.packing.box import (
     wall_cells,
 )
 from pfdem.scenarios.packing.config import PackingSection
+from pfdem.scenarios.packing.contact_tilt import coupling_tilt
 from pfdem.scenarios.packing.creep_fits import creep_fits
 from pfdem.scenarios.packing.dem_series import movie_frame, write_dem_vtk_series
 from pfdem.scenarios.packing.grains import contact_law, load_grains, mean_equivalent_radius_m
@@ -76,6 +79,8 @@ WALLS = ("floor", "left", "right", "piston")
 PACKED_POROSITY_BOUND = 0.45
 #: gap (cells) kept between the boxes of two grains of one order parameter
 COLOUR_GAP_CELLS = 2
+
+log = logging.getLogger(__name__)
 
 
 class PackingDEMError(SimulationDivergedError):
@@ -161,6 +166,7 @@ class Packing(Scenario):
         self.recoloured = 0
         self.contact: dict[str, float] = {}
         self.dem_status = ""
+        self.tilt_warned = False
         self.dem_iterations = 0
         self.dem_frame: DEMFrame | None = None
         self.contact_pairs: NDArray[np.int64] | None = None
@@ -361,6 +367,7 @@ class Packing(Scenario):
             "max_pressure_pa": float(np.max(p)),
             "mean_contact_width_m": float(np.mean(wd)),
             "p50_contact_width_m": float(np.percentile(wd, 50)),
+            "largest_tilt_over_barrier": self._largest_tilt(a_s) / model.params.barrier_height,
             "dem_iterations": float(self.dem_iterations),
             "contacts_made": float(made),
             "contacts_lost": float(lost),
@@ -427,6 +434,14 @@ class Packing(Scenario):
             "remap_drift_relative": self.last_remap_mass / total if total else 0.0,
         }
 
+    def _largest_tilt(self, a_s: NDArray[np.float64]) -> float:
+        """:func:`coupling_tilt` of this coupling; its warning is logged once per run."""
+        tilt, text = coupling_tilt(self.model.params, a_s, self.config)
+        if text is not None and not self.tilt_warned:
+            log.warning("coupling %d: %s", self.couplings, text)
+            self.tilt_warned = True
+        return tilt
+
     def summary(self, series: list[dict[str, float]]) -> dict[str, Any]:
         t = np.array([r["time_s"] for r in series])
         eps = np.array([r["axial_strain"] for r in series])
@@ -446,6 +461,13 @@ class Packing(Scenario):
             "last_dem_status": self.dem_status,
             "k_n_n_per_m3": self.law.k_n,
         }
+        tilts = [r["largest_tilt_over_barrier"] for r in series if "largest_tilt_over_barrier" in r]
+        if tilts:
+            h = self.model.params.barrier_height
+            out["largest_tilt_over_barrier"] = float(max(tilts))
+            text = tilt_warning(max(tilts) * h, "the largest over the couplings", h)
+            if text is not None:
+                out["tilt_warning"] = text
         if "contacts_made" in series[0]:
             out.update(series_measures({k: np.array([r[k] for r in series]) for k in series[0]}))
         couplings = np.array([r["couplings"] for r in series]) if "couplings" in series[0] else None
