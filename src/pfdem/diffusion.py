@@ -35,6 +35,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from pfdem.blas_threads import limited_blas_threads
+from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of, envelope_work
 from pfdem.grid import Grid
 from pfdem.operators import FACE_MEANS, diffusion_matrix
 
@@ -65,6 +66,7 @@ class DiffusionSolver(ABC):
         self._matrix: sp.csr_matrix | None = None
         self._active_matrix: sp.csr_matrix | None = None
         self._active_index: NDArray[np.intp] = np.arange(0)
+        self._active_volumes: NDArray[np.float64] = np.zeros(0)
         self._cache: OrderedDict[float, Any] = OrderedDict()
         self.factorisations = 0
 
@@ -75,6 +77,7 @@ class DiffusionSolver(ABC):
         self._active_index = np.flatnonzero(matrix.diagonal() != 0.0)
         index = self._active_index
         self._active_matrix = matrix[index][:, index].tocsr()
+        self._active_volumes = self.volumes[index]
         self._cache.clear()
 
     @property
@@ -92,7 +95,7 @@ class DiffusionSolver(ABC):
         """``V - θ Δt K`` on the diffusive cells."""
         if self._active_matrix is None:
             raise RuntimeError("set_diffusivity must be called before solving")
-        volumes = self.volumes[self._active_index]
+        volumes = self._active_volumes
         return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
 
     def _prepared(self, dt: float) -> Any:
@@ -130,19 +133,24 @@ class DiffusionSolver(ABC):
         flat_reaction = None if reaction is None else np.asarray(reaction, float).ravel()
         index = self._active_index
         if index.size:
-            volumes = self.volumes[index]
+            volumes = self._active_volumes
             rhs = volumes * updated[index]
             if self.theta < 1.0:
                 assert self._active_matrix is not None
                 rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
-            with limited_blas_threads(1):
-                if flat_reaction is None:
-                    solution = self._solve(self._prepared(dt), rhs, volumes)
-                else:
-                    assert self._active_matrix is not None
-                    mass = volumes * (1.0 + flat_reaction[index])
-                    system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
-                    solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
+            cached = self._cache.get(dt) if flat_reaction is None else None
+            if isinstance(cached, EnvelopeCholesky):
+                self._cache.move_to_end(dt)
+                solution = cached.solve(rhs)  # compiled, no BLAS: no thread cap needed
+            else:
+                with limited_blas_threads(1):
+                    if flat_reaction is None:
+                        solution = self._solve(self._prepared(dt), rhs, volumes)
+                    else:
+                        assert self._active_matrix is not None
+                        mass = volumes * (1.0 + flat_reaction[index])
+                        system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
+                        solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
             if not np.all(np.isfinite(solution)):
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
             if flat_reaction is not None:
@@ -168,10 +176,22 @@ class DiffusionSolver(ABC):
 
 
 class DirectLUSolver(DiffusionSolver):
-    """SuperLU factorisation, reused for every step.
+    """Direct factorisation, reused for every step: an envelope Cholesky where the system's
+    envelope is narrow, SuperLU otherwise.
 
-    Column ordering: MMD on AᵀA+A when the diffusive cells fill at least half of the grid,
-    COLAMD otherwise. Measured with ``splu`` on the restricted systems (2 cores): on a
+    ``V - θΔt K`` is symmetric positive definite (``K`` symmetric negative semi-definite,
+    ``V > 0``). In reverse Cuthill-McKee order its envelope is measured
+    (:func:`pfdem.envelope_cholesky.envelope_work`); when the RMS envelope width is at most
+    :attr:`envelope_width_limit` the factorisation is
+    :class:`~pfdem.envelope_cholesky.EnvelopeCholesky` (compiled, fill only inside the
+    envelope). Measured on the §2 indentation systems (2 cores, minimum of 30): RMS width
+    16.6 (the main job, 5 395 unknowns) 2.7 ms against SuperLU's 47 ms to factorise, 0.14
+    against 0.24 ms to solve; width 22 (Table 2, 3 845 unknowns) 2.2 against 18 ms, 0.13
+    against 0.16 ms; width 63 (Table 3's 40 µm well, 11 375 unknowns) 188 against 58 ms,
+    1.9 against 0.46 ms, so SuperLU there.
+
+    SuperLU's column ordering: MMD on AᵀA+A when the diffusive cells fill at least half of
+    the grid, COLAMD otherwise. Measured with ``splu`` on the restricted systems (2 cores): on a
     packing-like map (κ_c = 0 in grains, 29 % diffusive cells, 256²) MMD(AᵀA+A) took 8.4 s to
     factorise and 35 ms per solve against 0.07 s and 1.7 ms with COLAMD; on a fully diffusive
     two-region map (256²) MMD(AᵀA+A) was 2.4× faster per solve (16 against 39 ms).
@@ -189,14 +209,20 @@ class DirectLUSolver(DiffusionSolver):
 
     name = "lu"
     dense_fraction: ClassVar[float] = 0.5
+    envelope_width_limit: ClassVar[float] = 32.0
+    """Largest RMS envelope width (in RCM order) factorised by the envelope Cholesky."""
 
     @property
     def ordering(self) -> str:
-        """The SuperLU column ordering used for the current map."""
+        """The SuperLU column ordering used for the current map (when SuperLU is used)."""
         share = self.active_cells / max(self.grid.size, 1)
         return "MMD_AT_PLUS_A" if share >= self.dense_fraction else "COLAMD"
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
+        ordered = envelope_of(system)
+        _, work = envelope_work(ordered[1])
+        if work <= self.envelope_width_limit**2 * system.shape[0]:
+            return EnvelopeCholesky(system, ordered)
         ordering = self.ordering
         if ordering == "MMD_AT_PLUS_A":
             return spla.splu(

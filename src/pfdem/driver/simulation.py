@@ -158,7 +158,27 @@ class Simulation:
 
     # -- checks -----------------------------------------------------------------------------
     def check_state(self) -> None:
-        """Raise :class:`SimulationDivergedError` with advice that fits the cause."""
+        """Raise :class:`SimulationDivergedError` with advice that fits the cause.
+
+        One reduction per array in the usual case: a sum is finite only if every entry is
+        (an overflowing sum of finite entries is re-checked entry by entry), and min/max
+        of η propagate NaN and ±inf.
+        """
+        model = self.scenario.model
+        if not model.eta.size:
+            self._diagnose_state()
+            return
+        lo, hi = float(model.eta.min()), float(model.eta.max())
+        if (
+            math.isfinite(float(np.sum(model.solid_activity)))
+            and math.isfinite(float(np.sum(model.c)))
+            and ETA_BOUNDS[0] <= lo
+            and hi <= ETA_BOUNDS[1]
+        ):
+            return
+        self._diagnose_state()
+
+    def _diagnose_state(self) -> None:
         model = self.scenario.model
         where = (
             f"at t = {self.scenario.time_s:.6g} s (step {model.steps}); the last good "

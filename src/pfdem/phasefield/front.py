@@ -2,8 +2,33 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
+
+
+@numba.njit(cache=True)
+def _front_positions_2d(
+    moved: NDArray[np.float64], spacing: float, level: float
+) -> NDArray[np.float64]:
+    """:func:`front_positions` of a 2D array along its last axis, one pass per column."""
+    n0, n = moved.shape
+    out = np.empty(n0)
+    for i in range(n0):
+        last = -1
+        for k in range(n - 1, -1, -1):
+            if moved[i, k] > level:
+                last = k
+                break
+        if last < 0:
+            out[i] = np.nan
+        elif last + 1 < n:
+            v0 = moved[i, last]
+            frac = (v0 - level) / (v0 - moved[i, last + 1])
+            out[i] = (last + 0.5 + frac) * spacing
+        else:
+            out[i] = (last + 0.5 + 0.5) * spacing
+    return out
 
 
 def front_positions(
@@ -27,6 +52,16 @@ def front_positions(
     positions, shape of ``eta`` without ``axis``
     """
     moved = np.moveaxis(eta, axis, -1)
+    if moved.ndim == 2 and moved.dtype == np.float64:
+        return _front_positions_2d(moved, float(spacing), float(level))
+    return front_positions_array(moved, spacing, level)
+
+
+def front_positions_array(
+    moved: NDArray[np.float64], spacing: float = 1.0, level: float = 0.5
+) -> NDArray[np.float64]:
+    """:func:`front_positions` along the last axis with array operations (any dimension;
+    the reference of the compiled 2D pass)."""
     n = moved.shape[-1]
     above = moved > level
     # index of the last cell above the level along the axis

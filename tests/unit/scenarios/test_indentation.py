@@ -9,6 +9,7 @@ import pfdem
 from conftest import crash_and_resume
 from pfdem.config import ConfigError, load_config
 from pfdem.phasefield.activity import solid_activity
+from pfdem.phasefield.front import front_positions, front_positions_array
 from pfdem.scenarios.indentation.config import paper_label_to_si
 from pfdem.scenarios.indentation.scenario import Indentation, regime
 from pfdem.scenarios.indentation.zones import (
@@ -60,6 +61,48 @@ def test_front_control_raises_activity_where_front_lags():
     a_s = activity_map(cells, zones, 2.0, front, control_per_cell=0.2)
     assert a_s[0, 10] > 2.0 > a_s[5, 10] >= 1.0
     assert np.all(a_s[10:, :] == 1.0) and np.all(a_s[:, -1] == 1.0)
+
+
+def test_compiled_bookkeeping_matches_the_array_versions(examples_dir):
+    """a_s with front control, sat_well and sat_film, and the front positions: the compiled
+    passes of each step against the array versions, on a state 60 steps into the main job
+    (rough front: front control active; a band that has moved)."""
+    scenario = Indentation(load_config(examples_dir / "indentation.toml"))
+    model = scenario.model
+    for _ in range(60):
+        dt = model.suggest_dt()
+        scenario.before_step(dt)
+        model.step(dt)
+        scenario.after_step()
+    eta = model.eta[0]
+    np.testing.assert_array_equal(
+        front_positions(eta, axis=1), front_positions_array(np.moveaxis(eta, 1, -1))
+    )
+    np.testing.assert_array_equal(
+        front_positions(eta, axis=0), front_positions_array(np.moveaxis(eta, 0, -1))
+    )
+    scenario._update_maps()
+    reference = activity_map(
+        scenario.cells,
+        scenario.zones,
+        scenario.applied_activity,
+        scenario.front,
+        scenario.control_per_cell,
+    )
+    assert np.ptp(reference[scenario.zones.film]) > 0  # the control is acting
+    np.testing.assert_array_equal(model.solid_activity, reference)
+    scenario.after_step()
+    assert scenario.sat_well_now == pytest.approx(scenario.well_saturation(), rel=1e-12)
+    assert scenario.sat_film_now == pytest.approx(scenario.film_saturation(), rel=1e-12)
+
+
+def test_front_positions_compiled_edge_columns():
+    """No solid: NaN; fully solid: the far face; a crossing: linear interpolation."""
+    eta = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [1.0, 0.7, 0.1], [0.2, 0.9, 0.3]])
+    expected = front_positions_array(eta)
+    got = front_positions(eta, axis=1)
+    np.testing.assert_array_equal(got, expected)
+    assert np.isnan(got[0]) and got[1] == 3.0 and got[2] == pytest.approx(1.5 + 0.2 / 0.6)
 
 
 def test_regime_thresholds():

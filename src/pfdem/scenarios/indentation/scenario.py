@@ -32,6 +32,7 @@ from pfdem.phasefield.front import front_positions
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.indentation.config import IndentationSection
+from pfdem.scenarios.indentation.kernels import activity_with_control, saturations
 from pfdem.scenarios.indentation.zones import (
     IndentationCells,
     activity_map,
@@ -148,9 +149,18 @@ class Indentation(Scenario):
                     )
                 )
             )
+        radius = self.cells.radius
         self.model.set_solid_activity(
-            activity_map(
-                self.cells, self.zones, self.applied_activity, self.front, self.control_per_cell
+            activity_with_control(
+                self.grid.shape,
+                radius,
+                self.cells.film,
+                self.cells.well_start,
+                self.zones.film_start,
+                self.front,
+                float(np.nanmean(self.front[:radius])),
+                self.applied_activity,
+                self.control_per_cell,
             )
         )
 
@@ -181,8 +191,17 @@ class Indentation(Scenario):
             self.next_evacuation = self.model.time + max(self.evacuation_period, dt)
 
     def after_step(self) -> None:
-        self.sat_well_now = self.well_saturation()
-        self.sat_film_now = self.film_saturation()
+        self.sat_well_now, self.sat_film_now = saturations(
+            self.model.c,
+            self.model.eta[0],
+            self.model.solid_activity,
+            self.grid.cell_volumes,
+            self.cells.radius,
+            self.cells.film,
+            self.cells.well_start,
+            self.zones.film_start,
+            self.applied_activity,
+        )
         self.sat_well_integral += self.sat_well_now * self._step_s
         self.sat_film_integral += self.sat_film_now * self._step_s
 

@@ -1,0 +1,170 @@
+"""Envelope (profile) Cholesky factorisation of a sparse symmetric positive-definite matrix.
+
+For ``A = L Lᵀ`` with the rows and columns in reverse Cuthill-McKee order, the fill of ``L``
+stays inside the envelope of ``A``: row ``i`` of ``L`` is non-zero only in columns
+``f_i .. i``, ``f_i`` being the first column of row ``i`` of ``A``. ``L`` is stored row by row
+(each row's envelope contiguous), factorised by the row (bordering) algorithm
+
+    L_ij = (A_ij - Σ_{k = max(f_i, f_j)}^{j-1} L_ik L_jk) / L_jj,   L_ii = √(A_ii - Σ_k L_ik²),
+
+and solved by one forward (``L y = b``) and one backward (``Lᵀ x = y``) sweep. The work is
+``Σ_i (i - f_i)²/2`` multiply-adds to factorise and ``2 Σ_i (i - f_i)`` per solve, so this is
+the right factorisation where the envelope is narrow: on the indentation test's system (the
+film band and the well, 5 395 unknowns, RCM envelope ≤ 31) it factorises in ~1 ms and solves
+in ~0.1 ms, where SuperLU took 40-70 ms and 1-3 ms on this machine (docs/performance.md).
+It is a direct solve: the residual is round-off, like LU's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+
+class NotPositiveDefiniteError(ArithmeticError):
+    """A pivot of the Cholesky factorisation was not positive."""
+
+
+@numba.njit(cache=True)
+def _factor(
+    indptr: NDArray[np.int32],
+    indices: NDArray[np.int32],
+    data: NDArray[np.float64],
+    first: NDArray[np.int64],
+    start: NDArray[np.int64],
+) -> tuple[NDArray[np.float64], int]:
+    """Envelope Cholesky of the permuted CSR matrix; returns (values, failed pivot or -1)."""
+    n = first.size
+    values = np.zeros(start[n])
+    for i in range(n):
+        base = start[i] - first[i]
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            if j <= i:
+                values[base + j] += data[p]
+    for i in range(n):
+        fi = first[i]
+        base_i = start[i] - fi
+        for j in range(fi, i):
+            fj = first[j]
+            base_j = start[j] - fj
+            s = values[base_i + j]
+            for k in range(max(fi, fj), j):
+                s -= values[base_i + k] * values[base_j + k]
+            values[base_i + j] = s / values[base_j + j]
+        s = values[base_i + i]
+        for k in range(fi, i):
+            s -= values[base_i + k] * values[base_i + k]
+        if not s > 0.0:
+            return values, i
+        values[base_i + i] = math.sqrt(s)
+    return values, -1
+
+
+@numba.njit(cache=True)
+def _solve(
+    values: NDArray[np.float64],
+    first: NDArray[np.int64],
+    start: NDArray[np.int64],
+    order: NDArray[np.int64],
+    rhs: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """x with L Lᵀ x[order] = rhs[order] (forward then backward sweep)."""
+    n = first.size
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = rhs[order[i]]
+    for i in range(n):
+        fi = first[i]
+        base = start[i] - fi
+        s = y[i]
+        for k in range(fi, i):
+            s -= values[base + k] * y[k]
+        y[i] = s / values[base + i]
+    for i in range(n - 1, -1, -1):
+        fi = first[i]
+        base = start[i] - fi
+        xi = y[i] / values[base + i]
+        y[i] = xi
+        for k in range(fi, i):
+            y[k] -= values[base + k] * xi
+    out = np.empty(n)
+    for i in range(n):
+        out[order[i]] = y[i]
+    return out
+
+
+def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
+    """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
+    csr = sp.csr_matrix(matrix)
+    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    coo = csr.tocoo()
+    permuted = sp.csr_matrix((coo.data, (position[coo.row], position[coo.col])), shape=csr.shape)
+    return order, permuted
+
+
+def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
+    """First column of each row of the (permuted) lower triangle, and Σ_i (i - f_i)²."""
+    n = permuted.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(permuted.indptr))
+    first = np.arange(n, dtype=np.int64)
+    np.minimum.at(first, rows, permuted.indices.astype(np.int64))
+    width = np.arange(n) - first
+    return first, int(np.sum(width.astype(np.float64) ** 2))
+
+
+class EnvelopeCholesky:
+    """``A = L Lᵀ`` in RCM order, for a sparse symmetric positive-definite ``A``.
+
+    Parameters
+    ----------
+    matrix : the matrix (CSR or any sparse format), symmetric positive definite; only its
+        lower triangle (in RCM order) is read
+    ordered : ``(order, permuted)`` from :func:`envelope_of`, when already computed
+
+    Raises
+    ------
+    NotPositiveDefiniteError : a pivot was not positive (``A`` is not SPD)
+    """
+
+    def __init__(
+        self,
+        matrix: sp.spmatrix,
+        ordered: tuple[NDArray[np.int64], sp.csr_matrix] | None = None,
+    ) -> None:
+        order, permuted = envelope_of(matrix) if ordered is None else ordered
+        first, _ = envelope_work(permuted)
+        n = first.size
+        start = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.arange(n) - first + 1, out=start[1:])
+        values, failed = _factor(
+            permuted.indptr, permuted.indices, permuted.data.astype(np.float64), first, start
+        )
+        if failed >= 0:
+            raise NotPositiveDefiniteError(
+                f"envelope Cholesky: pivot {failed} of {n} is not positive (matrix not SPD)"
+            )
+        self.shape = (n, n)
+        self.order = order
+        self._first = first
+        self._start = start
+        self._values = values
+
+    @property
+    def nnz(self) -> int:
+        """Stored entries of ``L`` (its envelope)."""
+        return int(self._values.size)
+
+    def solve(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``A⁻¹ rhs`` (one right-hand side)."""
+        b = np.ascontiguousarray(rhs, dtype=np.float64)
+        if b.shape != (self.shape[0],):
+            raise ValueError(f"rhs shape {b.shape} != ({self.shape[0]},)")
+        return _solve(self._values, self._first, self._start, self.order, b)

@@ -1,0 +1,88 @@
+"""Compiled per-step bookkeeping of the indenter test: a_s with front control, and the film
+and well saturations, each one pass over the cells that matter.
+
+Same quantities as :func:`pfdem.scenarios.indentation.zones.activity_map` and the scenario's
+saturation measures (the array versions stay the reference: the tests compare them); on the
+main job's 215 × 53 grid the array versions cost more per step than the Allen-Cahn kernel
+(docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+
+@numba.njit(cache=True)
+def activity_with_control(
+    shape: tuple[int, int],
+    radius: int,
+    film: int,
+    well_start: int,
+    film_start: NDArray[np.int64],
+    front: NDArray[np.float64],
+    front_mean: float,
+    base_activity: float,
+    control_per_cell: float,
+) -> NDArray[np.float64]:
+    """a_s: ``max(a (1 + f (z_i - z̄)), 1)`` in the film band of each indenter column i, 1
+    elsewhere (paper eq. 10 as the reference implements it).
+
+    Parameters
+    ----------
+    shape : grid shape (r or x, z)
+    radius, film, well_start : indenter columns, film band height, first well row [cells]
+    film_start : first film row per indenter column
+    front, front_mean : front position per column and its mean over the indenter [cells]
+    base_activity : applied a_s = exp(P V_m / RT)
+    control_per_cell : front control f [1/cell]
+    """
+    out = np.ones(shape)
+    for i in range(radius):
+        column = max(base_activity * (1.0 + control_per_cell * (front[i] - front_mean)), 1.0)
+        lo = max(film_start[i], 0)
+        hi = min(film_start[i] + film, well_start)
+        for j in range(lo, hi):
+            out[i, j] = column
+    return out
+
+
+@numba.njit(cache=True)
+def saturations(
+    c: NDArray[np.float64],
+    eta: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    volumes: NDArray[np.float64],
+    radius: int,
+    film: int,
+    well_start: int,
+    film_start: NDArray[np.int64],
+    applied_activity: float,
+) -> tuple[float, float]:
+    """(sat_well, sat_film), ``sat = (c - 1)/(a_s - 1)`` (c in units of c_eq).
+
+    Well: volume mean of c over rows ``>= well_start``, against the applied a_s. Film: volume
+    mean over the fluid side (η < 1/2) of each indenter column's band where a_s > 1 (where
+    front control floored a_s at 1 there is no drive); NaN when no such cell.
+    """
+    n0, n1 = c.shape
+    excess = 0.0
+    volume = 0.0
+    for i in range(n0):
+        for j in range(well_start, n1):
+            excess += (c[i, j] - 1.0) * volumes[i, j]
+            volume += volumes[i, j]
+    sat_well = excess / volume / (applied_activity - 1.0)
+    weighted = 0.0
+    fluid = 0.0
+    for i in range(radius):
+        lo = max(film_start[i], 0)
+        hi = min(film_start[i] + film, well_start)
+        for j in range(lo, hi):
+            a = solid_activity[i, j]
+            if eta[i, j] < 0.5 and a > 1.0:
+                weighted += (c[i, j] - 1.0) / (a - 1.0) * volumes[i, j]
+                fluid += volumes[i, j]
+    sat_film = weighted / fluid if fluid > 0.0 else np.nan
+    return sat_well, sat_film

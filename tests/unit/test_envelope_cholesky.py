@@ -1,0 +1,74 @@
+"""Envelope Cholesky: exact solves of SPD systems, the choice against SuperLU."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from pfdem.diffusion import DirectLUSolver, make_diffusion_solver
+from pfdem.envelope_cholesky import (
+    EnvelopeCholesky,
+    NotPositiveDefiniteError,
+    envelope_of,
+    envelope_work,
+)
+from pfdem.grid import Grid
+from pfdem.operators import diffusion_matrix
+
+
+def _system(grid: Grid, dt: float = 3.0) -> sp.csr_matrix:
+    rng = np.random.default_rng(4)
+    kappa = np.where(rng.random(grid.shape) > 0.3, 1.0, 100.0) * (rng.random(grid.shape) > 0.1)
+    k = diffusion_matrix(grid, kappa)
+    return (sp.diags(grid.cell_volumes.ravel()) - dt * k).tocsr()
+
+
+@pytest.mark.parametrize("geometry", ["cartesian", "axisymmetric"])
+def test_solves_to_round_off_like_superlu(geometry):
+    a = _system(Grid((30, 17), geometry=geometry))  # type: ignore[arg-type]
+    b = np.random.default_rng(0).normal(size=a.shape[0])
+    x = EnvelopeCholesky(a).solve(b)
+    reference = spla.splu(a.tocsc()).solve(b)
+    assert np.max(np.abs(a @ x - b)) <= 1e-12 * np.max(np.abs(b)) * np.max(np.abs(a.data))
+    np.testing.assert_allclose(x, reference, rtol=1e-11, atol=0)
+
+
+def test_envelope_is_the_rcm_profile():
+    """A tridiagonal matrix has envelope width 1 in any RCM order: Σ (i - f_i)² = n - 1."""
+    n = 50
+    a = sp.diags([-np.ones(n - 1), 4 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1]).tocsr()
+    order, permuted = envelope_of(a)
+    _, work = envelope_work(permuted)
+    assert sorted(order.tolist()) == list(range(n))
+    assert work == n - 1
+    assert EnvelopeCholesky(a).nnz == 2 * n - 1
+
+
+def test_not_positive_definite_is_refused():
+    a = sp.diags([np.array([1.0, -2.0, 3.0])], [0]).tocsr()
+    with pytest.raises(NotPositiveDefiniteError, match="pivot 1 of 3"):
+        EnvelopeCholesky(a)
+
+
+def test_direct_solver_picks_by_envelope_width(monkeypatch):
+    """Narrow envelope: Cholesky; the limit at 0 forces SuperLU; both give the same step."""
+    grid = Grid((40, 12), geometry="axisymmetric")
+    rng = np.random.default_rng(3)
+    kappa = np.where(rng.random(grid.shape) > 0.5, 1.0, 50.0)
+    u0 = rng.random(grid.shape)
+    source = rng.normal(size=grid.shape) * 1e-2
+    results = {}
+    for limit in (DirectLUSolver.envelope_width_limit, 0.0):
+        monkeypatch.setattr(DirectLUSolver, "envelope_width_limit", limit)
+        solver = make_diffusion_solver("lu", grid)
+        solver.set_diffusivity(kappa)
+        u = u0
+        for _ in range(4):
+            u = solver.step(u, 0.8, source)
+        kind = type(next(iter(solver._cache.values())))
+        assert (kind is EnvelopeCholesky) == (limit > 0)
+        results[limit] = u
+    default = results[DirectLUSolver.envelope_width_limit]
+    np.testing.assert_allclose(results[0.0], default, rtol=1e-12)
