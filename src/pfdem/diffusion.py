@@ -125,6 +125,21 @@ class DiffusionSolver(ABC):
         the preconditioner (the sink only adds to the diagonal).
         """
         _ = self.matrix  # raises before the first set_diffusivity
+        fast = self._cache.get(dt) if self.theta == 1.0 and reaction is None else None
+        if isinstance(fast, EnvelopeCholesky):
+            # backward Euler with the cached envelope factor: one compiled pass, no BLAS
+            self._cache.move_to_end(dt)
+            flat = np.ascontiguousarray(u, dtype=float).ravel()
+            source = np.zeros_like(flat) if source_increment is None else source_increment
+            stepped, finite = fast.implicit_step(
+                flat,
+                np.ascontiguousarray(source, dtype=float).ravel(),
+                self._active_index,
+                self._active_volumes,
+            )
+            if not finite:
+                raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
+            return stepped.reshape(u.shape)
         flat_u = np.asarray(u, dtype=float).ravel()
         if source_increment is None:
             updated = flat_u.copy()
@@ -138,19 +153,14 @@ class DiffusionSolver(ABC):
             if self.theta < 1.0:
                 assert self._active_matrix is not None
                 rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
-            cached = self._cache.get(dt) if flat_reaction is None else None
-            if isinstance(cached, EnvelopeCholesky):
-                self._cache.move_to_end(dt)
-                solution = cached.solve(rhs)  # compiled, no BLAS: no thread cap needed
-            else:
-                with limited_blas_threads(1):
-                    if flat_reaction is None:
-                        solution = self._solve(self._prepared(dt), rhs, volumes)
-                    else:
-                        assert self._active_matrix is not None
-                        mass = volumes * (1.0 + flat_reaction[index])
-                        system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
-                        solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
+            with limited_blas_threads(1):
+                if flat_reaction is None:
+                    solution = self._solve(self._prepared(dt), rhs, volumes)
+                else:
+                    assert self._active_matrix is not None
+                    mass = volumes * (1.0 + flat_reaction[index])
+                    system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
+                    solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
             if not np.all(np.isfinite(solution)):
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
             if flat_reaction is not None:

@@ -99,6 +99,32 @@ def _solve(
     return out
 
 
+@numba.njit(cache=True)
+def _implicit_step(
+    values: NDArray[np.float64],
+    first: NDArray[np.int64],
+    start: NDArray[np.int64],
+    order: NDArray[np.int64],
+    u: NDArray[np.float64],
+    increment: NDArray[np.float64],
+    index: NDArray[np.int64],
+    volumes: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], bool]:
+    """``u + Δs`` everywhere, then on the cells ``index`` the solution of
+    ``A x = V (u + Δs)``; returns it and whether the solution is finite."""
+    updated = u + increment
+    rhs = np.empty(index.size)
+    for k in range(index.size):
+        rhs[k] = volumes[k] * updated[index[k]]
+    solution = _solve(values, first, start, order, rhs)
+    finite = True
+    for k in range(index.size):
+        x = solution[k]
+        finite = finite and math.isfinite(x)
+        updated[index[k]] = x
+    return updated, finite
+
+
 def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
     """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
     csr = sp.csr_matrix(matrix)
@@ -161,6 +187,21 @@ class EnvelopeCholesky:
     def nnz(self) -> int:
         """Stored entries of ``L`` (its envelope)."""
         return int(self._values.size)
+
+    def implicit_step(
+        self,
+        u: NDArray[np.float64],
+        increment: NDArray[np.float64],
+        index: NDArray[np.int64],
+        volumes: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], bool]:
+        """One compiled pass of a backward-Euler step restricted to the cells ``index``:
+        ``u¹ = u + Δs`` outside them, ``A u¹[index] = V (u + Δs)[index]`` on them (``A`` this
+        matrix, ``V`` = ``volumes`` of those cells); returns ``u¹`` (flat) and whether it is
+        finite."""
+        return _implicit_step(
+            self._values, self._first, self._start, self.order, u, increment, index, volumes
+        )
 
     def solve(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
         """``A⁻¹ rhs`` (one right-hand side)."""

@@ -74,31 +74,50 @@ def _campaign(name: str, out: Path, workers: int) -> dict[str, Any]:
     return {"ok": result.ok, "wall_time_s": time.perf_counter() - t0, "fits": fits}
 
 
-def _synthetic_calibration(out: Path) -> dict[str, Any]:
+def _synthetic_rate(job: tuple[Path, Path, float]) -> float:
+    """Rate of one synthetic-data run (module level: runs in a worker process)."""
     import pfdem
+
+    example, folder, pressure = job
+    result = pfdem.run(
+        example,
+        folder,
+        [
+            *SYNTHETIC_OVERRIDES,
+            f"indentation.diffusivity_times_width_m3_per_s={SYNTHETIC_KAPPA_W}",
+            f"indentation.pressure_pa={pressure}",
+            "output.figures=false",
+            "output.vtk=false",
+        ],
+        force=True,  # regenerated on every reproduction
+        progress=False,
+    )
+    return float(result.summary["rate_m_per_s"])
+
+
+def _synthetic_calibration(out: Path, workers: int = 2) -> dict[str, Any]:
     from pfdem.calibration.data import read_rate_csv
     from pfdem.calibration.figure import calibration_figure
     from pfdem.calibration.search import calibrate
+    from pfdem.campaigns.executors import ProcessPoolExecutor
     from pfdem.config import load_config
 
     example = repository_root() / "examples" / "indentation.toml"
     t0 = time.perf_counter()
     rows = ["pressure_pa,rate_m_per_s"]
-    for pressure in (100e6, 150e6, 200e6, 250e6, 300e6):
-        result = pfdem.run(
-            example,
-            out / "synthetic" / f"P={pressure:g}",
-            [
-                *SYNTHETIC_OVERRIDES,
-                f"indentation.diffusivity_times_width_m3_per_s={SYNTHETIC_KAPPA_W}",
-                f"indentation.pressure_pa={pressure}",
-                "output.figures=false",
-                "output.vtk=false",
-            ],
-            force=True,  # regenerated on every reproduction
-            progress=False,
-        )
-        rows.append(f"{pressure},{result.summary['rate_m_per_s']!r}")
+    pressures = (100e6, 150e6, 200e6, 250e6, 300e6)
+    # the five synthetic runs are independent: side by side on the workers
+    executor = ProcessPoolExecutor(workers)
+    try:
+        futures = [
+            executor.submit(_synthetic_rate, (example, out / "synthetic" / f"P={p:g}", p))
+            for p in pressures
+        ]
+        rates = [f.result() for f in futures]
+    finally:
+        executor.close()
+    for pressure, rate in zip(pressures, rates, strict=True):
+        rows.append(f"{pressure},{rate!r}")
     (out / "synthetic_rates.csv").write_text("\n".join(rows) + "\n")
     data = read_rate_csv(out / "synthetic_rates.csv")
     result = calibrate(data, load_config(example, SYNTHETIC_OVERRIDES), out)
@@ -173,7 +192,7 @@ def reproduce_section2(out: str | Path = "runs/section2", workers: int = 2) -> d
     for name in CAMPAIGNS:
         log.info("campaign %s", name)
         report["campaigns"][name] = _campaign(name, out, workers)
-    report["calibration"] = _synthetic_calibration(out / "calibration")
+    report["calibration"] = _synthetic_calibration(out / "calibration", workers)
     report["appendix_figures"] = [str(p) for p in appendix_figures(out)]
     report["wall_time_s"] = time.perf_counter() - t0
     write_json(out / "section2.json", report)

@@ -325,9 +325,8 @@ class PhaseFieldModel:
         self._fused_kernel = (
             _allen_cahn_rate_2d if grid.size >= PARALLEL_MIN_CELLS else _allen_cahn_rate_2d_serial
         )
-        self._step_kernel = (
-            _fused_step_2d if grid.size >= PARALLEL_MIN_CELLS else _fused_step_2d_serial
-        )
+        self._parallel = grid.size >= PARALLEL_MIN_CELLS
+        self._step_kernel = _fused_step_2d if self._parallel else _fused_step_2d_serial
         self._rate = np.empty_like(self.eta)
         self._eta_next = np.empty_like(self.eta)
         self._source = np.empty(grid.shape)
@@ -549,8 +548,11 @@ class PhaseFieldModel:
         if self._eta_next.shape != self.eta.shape:
             self._eta_next = np.empty_like(self.eta)
         implicit = self._implicit_exchange
-        with kernel_threads(self.grid.size):
+        if not self._parallel:  # serial kernels: no thread count to set
             self._run_fused_kernels(dt, implicit, coupled, activity, prescribed)
+        else:
+            with kernel_threads(self.grid.size):
+                self._run_fused_kernels(dt, implicit, coupled, activity, prescribed)
         self.eta, self._eta_next = self._eta_next, self.eta
 
     def _run_fused_kernels(

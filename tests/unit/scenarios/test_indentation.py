@@ -11,6 +11,7 @@ from pfdem.config import ConfigError, load_config
 from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.front import front_positions, front_positions_array
 from pfdem.scenarios.indentation.config import paper_label_to_si
+from pfdem.scenarios.indentation.kernels import film_start_update
 from pfdem.scenarios.indentation.scenario import Indentation, regime
 from pfdem.scenarios.indentation.zones import (
     IndentationCells,
@@ -90,7 +91,13 @@ def test_compiled_bookkeeping_matches_the_array_versions(examples_dir):
         scenario.control_per_cell,
     )
     assert np.ptp(reference[scenario.zones.film]) > 0  # the control is acting
-    np.testing.assert_array_equal(model.solid_activity, reference)
+    np.testing.assert_allclose(model.solid_activity, reference, rtol=1e-14)
+    start = scenario.zones.film_start
+    for shift in (0.0, 0.9, -0.9, 1.2, -1.7):
+        front = scenario.front + shift
+        expected = film_start_rows(scenario.cells, front, start)
+        got = film_start_update(front, start, scenario.cells.film, scenario.cells.well_start, 1.0)
+        np.testing.assert_array_equal(got, expected)
     scenario.after_step()
     assert scenario.sat_well_now == pytest.approx(scenario.well_saturation(), rel=1e-12)
     assert scenario.sat_film_now == pytest.approx(scenario.film_saturation(), rel=1e-12)

@@ -22,22 +22,29 @@ def activity_with_control(
     well_start: int,
     film_start: NDArray[np.int64],
     front: NDArray[np.float64],
-    front_mean: float,
     base_activity: float,
     control_per_cell: float,
 ) -> NDArray[np.float64]:
     """a_s: ``max(a (1 + f (z_i - z̄)), 1)`` in the film band of each indenter column i, 1
-    elsewhere (paper eq. 10 as the reference implements it).
+    elsewhere (paper eq. 10 as the reference implements it); z̄ is the mean front over the
+    indenter columns (NaN columns left out).
 
     Parameters
     ----------
     shape : grid shape (r or x, z)
     radius, film, well_start : indenter columns, film band height, first well row [cells]
     film_start : first film row per indenter column
-    front, front_mean : front position per column and its mean over the indenter [cells]
+    front : front position per column [cells]
     base_activity : applied a_s = exp(P V_m / RT)
     control_per_cell : front control f [1/cell]
     """
+    total = 0.0
+    count = 0
+    for i in range(radius):
+        if not np.isnan(front[i]):
+            total += front[i]
+            count += 1
+    front_mean = total / count if count else np.nan
     out = np.ones(shape)
     for i in range(radius):
         column = max(base_activity * (1.0 + control_per_cell * (front[i] - front_mean)), 1.0)
@@ -45,6 +52,34 @@ def activity_with_control(
         hi = min(film_start[i] + film, well_start)
         for j in range(lo, hi):
             out[i, j] = column
+    return out
+
+
+@numba.njit(cache=True)
+def film_start_update(
+    front: NDArray[np.float64],
+    previous: NDArray[np.int64],
+    film: int,
+    well_start: int,
+    hysteresis: float,
+) -> NDArray[np.int64]:
+    """:func:`pfdem.scenarios.indentation.zones.film_start_rows` with ``previous``: the
+    bands re-centred on the fronts, ``clip(rint(z_i - film/2), 0, well_start - film)``, once
+    some column's front is more than ``hysteresis`` cells from its band's centre; else
+    ``previous`` itself (the same object, so a caller can test identity)."""
+    radius = previous.size
+    moved = False
+    for i in range(radius):
+        if abs(front[i] - (previous[i] + film / 2.0)) > hysteresis:
+            moved = True
+            break
+    if not moved:
+        return previous
+    out = np.empty(radius, dtype=np.int64)
+    top = well_start - film
+    for i in range(radius):
+        target = np.rint(front[i] - film / 2.0)
+        out[i] = 0 if np.isnan(target) else min(max(int(target), 0), top)
     return out
 
 

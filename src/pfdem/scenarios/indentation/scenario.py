@@ -32,7 +32,11 @@ from pfdem.phasefield.front import front_positions
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.indentation.config import IndentationSection
-from pfdem.scenarios.indentation.kernels import activity_with_control, saturations
+from pfdem.scenarios.indentation.kernels import (
+    activity_with_control,
+    film_start_update,
+    saturations,
+)
 from pfdem.scenarios.indentation.zones import (
     IndentationCells,
     activity_map,
@@ -42,6 +46,9 @@ from pfdem.scenarios.indentation.zones import (
 )
 
 log = logging.getLogger(__name__)
+
+FILM_HYSTERESIS_CELLS = 1.0
+"""Front offset from its band's centre [cells] past which the film bands are re-centred."""
 
 DIFFUSION_LIMITED = 0.8
 DISSOLUTION_LIMITED = 0.2
@@ -139,8 +146,11 @@ class Indentation(Scenario):
     # -- geometry updates -------------------------------------------------------------------
     def _update_maps(self) -> None:
         self.front = front_positions(self.model.eta[0], axis=1)
-        start = film_start_rows(self.cells, self.front, self.zones.film_start)
-        if not np.array_equal(start, self.zones.film_start):
+        previous = self.zones.film_start
+        start = film_start_update(
+            self.front, previous, self.cells.film, self.cells.well_start, FILM_HYSTERESIS_CELLS
+        )
+        if start is not previous and not np.array_equal(start, previous):
             self.zones = build_zones(self.cells, start)
             self.model.set_diffusivity(
                 self.scaling.diffusivity_to_internal(
@@ -158,7 +168,6 @@ class Indentation(Scenario):
                 self.cells.well_start,
                 self.zones.film_start,
                 self.front,
-                float(np.nanmean(self.front[:radius])),
                 self.applied_activity,
                 self.control_per_cell,
             )
