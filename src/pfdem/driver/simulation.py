@@ -13,6 +13,7 @@ so far, initial mass), so a resumed run takes exactly the steps the uninterrupte
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 import time
@@ -23,8 +24,9 @@ from typing import Any
 import numpy as np
 
 from pfdem.driver.progress import Progress
+from pfdem.io.background import BackgroundWrites
 from pfdem.io.run_data import RunRecord, Snapshot, record_from_memory, snapshot_in_memory
-from pfdem.io.run_folder import RunFolder
+from pfdem.io.run_folder import FieldSpec, RunFolder
 from pfdem.scenarios.base import Scenario
 
 log = logging.getLogger(__name__)
@@ -89,6 +91,9 @@ class Simulation:
         self.last_checkpoint_time_s: float | None = None
         self.last_snapshot_time_s: float | None = None
         self._t_start = time.perf_counter()
+        self._writes = BackgroundWrites()
+        """Snapshot, series and checkpoint files are written by one background thread
+        (copies of the state, in order); :meth:`run` waits for them before it returns."""
 
     # -- outputs ----------------------------------------------------------------------------
     def mass_balance_error(self) -> float:
@@ -105,9 +110,22 @@ class Simulation:
         coords, fields = self.scenario.snapshot()
         attrs = self.scenario.snapshot_attrs()
         index, time_s = self.snapshot_index, self.scenario.time_s
-        self.folder.write_snapshot(index, time_s, coords, fields, attrs, self.vtk)
-        # Kept for the figures at the end (drawn from memory, not re-read from fields/).
+        # A copy: kept for the figures at the end (drawn from memory, not re-read from
+        # fields/) and written from, in the background, while the model steps on.
         self.last_snapshot = snapshot_in_memory(index, time_s, coords, fields, attrs)
+        copied = {
+            name: FieldSpec(self.last_snapshot.fields[name], spec.dims, spec.units, spec.long_name)
+            for name, spec in fields.items()
+        }
+        self._writes.submit(
+            self.folder.write_snapshot,
+            index,
+            time_s,
+            self.last_snapshot.coords,
+            copied,
+            copy.deepcopy(dict(attrs)),
+            self.vtk,
+        )
         if index == 0:
             self.first_snapshot = self.last_snapshot
         self.snapshot_index += 1
@@ -152,8 +170,9 @@ class Simulation:
         self.last_snapshot_time_s = driver.get("last_snapshot_time_s")
 
     def write_checkpoint(self) -> None:
-        self.folder.write_checkpoint(self.state_dict())
-        self.folder.write_series(self.rows)
+        """Queue the checkpoint and series.csv (deep copies: the state moves on)."""
+        self._writes.submit(self.folder.write_checkpoint, copy.deepcopy(self.state_dict()))
+        self._writes.submit(self.folder.write_series, list(self.rows))
         self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
@@ -214,7 +233,21 @@ class Simulation:
 
     # -- loop -------------------------------------------------------------------------------
     def run(self, fresh: bool = True) -> str:
-        """Step to the end time; returns the stop reason."""
+        """Step to the end time; returns the stop reason once every file is written.
+
+        On any exception (a diverged state, Ctrl-C) the writes already queued are finished
+        first, so the last good checkpoint is on disk when the error reaches the caller.
+        """
+        try:
+            reason = self._step_to_end(fresh)
+        except BaseException:
+            self._writes.wait_quietly()
+            self._writes.close()
+            raise
+        self._writes.close()
+        return reason
+
+    def _step_to_end(self, fresh: bool) -> str:
         self._t_start = time.perf_counter()
         model = self.scenario.model
         if fresh:
