@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfdem.campaigns.executors import Executor, ProcessPoolExecutor
 from pfdem.io.atomic import write_json
 
 log = logging.getLogger(__name__)
@@ -59,17 +60,12 @@ def repository_root() -> Path:
     return Path(__file__).resolve().parents[3]
 
 
-def _campaign(name: str, out: Path, workers: int) -> dict[str, Any]:
+def _campaign(name: str, out: Path, executor: Executor) -> dict[str, Any]:
     from pfdem.campaigns import load_campaign, run_campaign
-    from pfdem.campaigns.executors import ProcessPoolExecutor
 
     spec = load_campaign(repository_root() / "campaigns" / f"{name}.toml")
     t0 = time.perf_counter()
-    executor = ProcessPoolExecutor(workers)
-    try:
-        result = run_campaign(spec, out / name, executor, progress=False)
-    finally:
-        executor.close()
+    result = run_campaign(spec, out / name, executor, progress=False)
     fits = json.loads((out / name / "fits.json").read_text())
     return {"ok": result.ok, "wall_time_s": time.perf_counter() - t0, "fits": fits}
 
@@ -95,11 +91,10 @@ def _synthetic_rate(job: tuple[Path, Path, float]) -> float:
     return float(result.summary["rate_m_per_s"])
 
 
-def _synthetic_calibration(out: Path, workers: int = 2) -> dict[str, Any]:
+def _synthetic_calibration(out: Path, executor: Executor) -> dict[str, Any]:
     from pfdem.calibration.data import read_rate_csv
     from pfdem.calibration.figure import calibration_figure
     from pfdem.calibration.search import calibrate
-    from pfdem.campaigns.executors import ProcessPoolExecutor
     from pfdem.config import load_config
 
     example = repository_root() / "examples" / "indentation.toml"
@@ -107,15 +102,11 @@ def _synthetic_calibration(out: Path, workers: int = 2) -> dict[str, Any]:
     rows = ["pressure_pa,rate_m_per_s"]
     pressures = (100e6, 150e6, 200e6, 250e6, 300e6)
     # the five synthetic runs are independent: side by side on the workers
-    executor = ProcessPoolExecutor(workers)
-    try:
-        futures = [
-            executor.submit(_synthetic_rate, (example, out / "synthetic" / f"P={p:g}", p))
-            for p in pressures
-        ]
-        rates = [f.result() for f in futures]
-    finally:
-        executor.close()
+    futures = [
+        executor.submit(_synthetic_rate, (example, out / "synthetic" / f"P={p:g}", p))
+        for p in pressures
+    ]
+    rates = [f.result() for f in futures]
     for pressure, rate in zip(pressures, rates, strict=True):
         rows.append(f"{pressure},{rate!r}")
     (out / "synthetic_rates.csv").write_text("\n".join(rows) + "\n")
@@ -189,10 +180,16 @@ def reproduce_section2(out: str | Path = "runs/section2", workers: int = 2) -> d
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     report: dict[str, Any] = {"campaigns": {}, "paper": PAPER}
-    for name in CAMPAIGNS:
-        log.info("campaign %s", name)
-        report["campaigns"][name] = _campaign(name, out, workers)
-    report["calibration"] = _synthetic_calibration(out / "calibration", workers)
+    # One pool for every study: its workers import pfdem and load the compiled kernels once
+    # (a pool per campaign paid that start-up six times over).
+    executor = ProcessPoolExecutor(workers)
+    try:
+        for name in CAMPAIGNS:
+            log.info("campaign %s", name)
+            report["campaigns"][name] = _campaign(name, out, executor)
+        report["calibration"] = _synthetic_calibration(out / "calibration", executor)
+    finally:
+        executor.close()
     report["appendix_figures"] = [str(p) for p in appendix_figures(out)]
     report["wall_time_s"] = time.perf_counter() - t0
     write_json(out / "section2.json", report)
