@@ -13,7 +13,6 @@ so far, initial mass), so a resumed run takes exactly the steps the uninterrupte
 
 from __future__ import annotations
 
-import copy
 import logging
 import math
 import time
@@ -33,6 +32,17 @@ log = logging.getLogger(__name__)
 
 ETA_BOUNDS = (-0.5, 1.5)
 """η outside this range means the explicit step has blown up."""
+
+
+def _copied(value: Any) -> Any:
+    """A copy of a checkpoint state: containers and arrays copied, scalars shared."""
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    if isinstance(value, dict):
+        return {k: _copied(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(_copied(v) for v in value)
+    return value
 
 
 class SimulationDivergedError(RuntimeError):
@@ -123,7 +133,7 @@ class Simulation:
             time_s,
             self.last_snapshot.coords,
             copied,
-            copy.deepcopy(dict(attrs)),
+            _copied(dict(attrs)),
             self.vtk,
         )
         if index == 0:
@@ -170,8 +180,12 @@ class Simulation:
         self.last_snapshot_time_s = driver.get("last_snapshot_time_s")
 
     def write_checkpoint(self) -> None:
-        """Queue the checkpoint and series.csv (deep copies: the state moves on)."""
-        self._writes.submit(self.folder.write_checkpoint, copy.deepcopy(self.state_dict()))
+        """Queue the checkpoint and series.csv (copies: the state moves on)."""
+        state = self.state_dict()
+        rows = state["driver"].pop("rows")
+        state = _copied(state)
+        state["driver"]["rows"] = list(rows)  # a row is not changed once recorded
+        self._writes.submit(self.folder.write_checkpoint, state)
         self._writes.submit(self.folder.write_series, list(self.rows))
         self.last_checkpoint_time_s = self.scenario.time_s
 
