@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfdem.campaigns.executors import Executor, ProcessPoolExecutor
 from pfdem.io.atomic import write_json
 
 log = logging.getLogger(__name__)
@@ -59,23 +60,38 @@ def repository_root() -> Path:
     return Path(__file__).resolve().parents[3]
 
 
-def _campaign(name: str, out: Path, workers: int) -> dict[str, Any]:
+def _campaign(name: str, out: Path, executor: Executor) -> dict[str, Any]:
     from pfdem.campaigns import load_campaign, run_campaign
-    from pfdem.campaigns.executors import ProcessPoolExecutor
 
     spec = load_campaign(repository_root() / "campaigns" / f"{name}.toml")
     t0 = time.perf_counter()
-    executor = ProcessPoolExecutor(workers)
-    try:
-        result = run_campaign(spec, out / name, executor, progress=False)
-    finally:
-        executor.close()
+    result = run_campaign(spec, out / name, executor, progress=False)
     fits = json.loads((out / name / "fits.json").read_text())
     return {"ok": result.ok, "wall_time_s": time.perf_counter() - t0, "fits": fits}
 
 
-def _synthetic_calibration(out: Path) -> dict[str, Any]:
+def _synthetic_rate(job: tuple[Path, Path, float]) -> float:
+    """Rate of one synthetic-data run (module level: runs in a worker process)."""
     import pfdem
+
+    example, folder, pressure = job
+    result = pfdem.run(
+        example,
+        folder,
+        [
+            *SYNTHETIC_OVERRIDES,
+            f"indentation.diffusivity_times_width_m3_per_s={SYNTHETIC_KAPPA_W}",
+            f"indentation.pressure_pa={pressure}",
+            "output.figures=false",
+            "output.vtk=false",
+        ],
+        force=True,  # regenerated on every reproduction
+        progress=False,
+    )
+    return float(result.summary["rate_m_per_s"])
+
+
+def _synthetic_calibration(out: Path, executor: Executor) -> dict[str, Any]:
     from pfdem.calibration.data import read_rate_csv
     from pfdem.calibration.figure import calibration_figure
     from pfdem.calibration.search import calibrate
@@ -84,21 +100,15 @@ def _synthetic_calibration(out: Path) -> dict[str, Any]:
     example = repository_root() / "examples" / "indentation.toml"
     t0 = time.perf_counter()
     rows = ["pressure_pa,rate_m_per_s"]
-    for pressure in (100e6, 150e6, 200e6, 250e6, 300e6):
-        result = pfdem.run(
-            example,
-            out / "synthetic" / f"P={pressure:g}",
-            [
-                *SYNTHETIC_OVERRIDES,
-                f"indentation.diffusivity_times_width_m3_per_s={SYNTHETIC_KAPPA_W}",
-                f"indentation.pressure_pa={pressure}",
-                "output.figures=false",
-                "output.vtk=false",
-            ],
-            force=True,  # regenerated on every reproduction
-            progress=False,
-        )
-        rows.append(f"{pressure},{result.summary['rate_m_per_s']!r}")
+    pressures = (100e6, 150e6, 200e6, 250e6, 300e6)
+    # the five synthetic runs are independent: side by side on the workers
+    futures = [
+        executor.submit(_synthetic_rate, (example, out / "synthetic" / f"P={p:g}", p))
+        for p in pressures
+    ]
+    rates = [f.result() for f in futures]
+    for pressure, rate in zip(pressures, rates, strict=True):
+        rows.append(f"{pressure},{rate!r}")
     (out / "synthetic_rates.csv").write_text("\n".join(rows) + "\n")
     data = read_rate_csv(out / "synthetic_rates.csv")
     result = calibrate(data, load_config(example, SYNTHETIC_OVERRIDES), out)
@@ -170,10 +180,16 @@ def reproduce_section2(out: str | Path = "runs/section2", workers: int = 2) -> d
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     report: dict[str, Any] = {"campaigns": {}, "paper": PAPER}
-    for name in CAMPAIGNS:
-        log.info("campaign %s", name)
-        report["campaigns"][name] = _campaign(name, out, workers)
-    report["calibration"] = _synthetic_calibration(out / "calibration")
+    # One pool for every study: its workers import pfdem and load the compiled kernels once
+    # (a pool per campaign paid that start-up six times over).
+    executor = ProcessPoolExecutor(workers)
+    try:
+        for name in CAMPAIGNS:
+            log.info("campaign %s", name)
+            report["campaigns"][name] = _campaign(name, out, executor)
+        report["calibration"] = _synthetic_calibration(out / "calibration", executor)
+    finally:
+        executor.close()
     report["appendix_figures"] = [str(p) for p in appendix_figures(out)]
     report["wall_time_s"] = time.perf_counter() - t0
     write_json(out / "section2.json", report)

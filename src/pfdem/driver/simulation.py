@@ -4,7 +4,7 @@
 (shortened only to land on the end time), runs the scenario's hooks, checks the state is
 finite and bounded (the NaN/blow-up check), then fires the schedules: series rows, netCDF
 snapshots (with the VTK series of the fields and the scenario's own,
-:meth:`Scenario.write_extra_vtk`) and checkpoints, each on a :class:`TimeSchedule` in
+:meth:`Scenario.extra_vtk_writer`) and checkpoints, each on a :class:`TimeSchedule` in
 simulated time. Outputs are taken at the first step at or after each scheduled time, which
 keeps the step (and so the implicit solver's factorisation) unchanged.
 
@@ -24,14 +24,26 @@ from typing import Any
 import numpy as np
 
 from pfdem.driver.progress import Progress
+from pfdem.io.background import BackgroundWrites
 from pfdem.io.run_data import RunRecord, Snapshot, record_from_memory, snapshot_in_memory
-from pfdem.io.run_folder import RunFolder
+from pfdem.io.run_folder import FieldSpec, RunFolder
 from pfdem.scenarios.base import Scenario
 
 log = logging.getLogger(__name__)
 
 ETA_BOUNDS = (-0.5, 1.5)
 """η outside this range means the explicit step has blown up."""
+
+
+def _copied(value: Any) -> Any:
+    """A copy of a checkpoint state: containers and arrays copied, scalars shared."""
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    if isinstance(value, dict):
+        return {k: _copied(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(_copied(v) for v in value)
+    return value
 
 
 class SimulationDivergedError(RuntimeError):
@@ -93,6 +105,9 @@ class Simulation:
         self.last_checkpoint_time_s: float | None = None
         self.last_snapshot_time_s: float | None = None
         self._t_start = time.perf_counter()
+        self._writes = BackgroundWrites()
+        """Snapshot, series and checkpoint files are written by one background thread
+        (copies of the state, in order); :meth:`run` waits for them before it returns."""
 
     # -- outputs ----------------------------------------------------------------------------
     def mass_balance_error(self) -> float:
@@ -109,10 +124,24 @@ class Simulation:
         coords, fields = self.scenario.snapshot()
         attrs = self.scenario.snapshot_attrs()
         index, time_s = self.snapshot_index, self.scenario.time_s
-        extra_vtk = self.scenario.write_extra_vtk
-        self.folder.write_snapshot(index, time_s, coords, fields, attrs, self.vtk, extra_vtk)
-        # Kept for the figures at the end (drawn from memory, not re-read from fields/).
+        # A copy: kept for the figures at the end (drawn from memory, not re-read from
+        # fields/) and written from, in the background, while the model steps on; the
+        # scenario's extra VTK writer is bound to the state now for the same reason.
         self.last_snapshot = snapshot_in_memory(index, time_s, coords, fields, attrs)
+        copied = {
+            name: FieldSpec(self.last_snapshot.fields[name], spec.dims, spec.units, spec.long_name)
+            for name, spec in fields.items()
+        }
+        self._writes.submit(
+            self.folder.write_snapshot,
+            index,
+            time_s,
+            self.last_snapshot.coords,
+            copied,
+            _copied(dict(attrs)),
+            self.vtk,
+            self.scenario.extra_vtk_writer() if self.vtk else None,
+        )
         if index == 0:
             self.first_snapshot = self.last_snapshot
             self.frames = []
@@ -162,13 +191,38 @@ class Simulation:
         self.last_snapshot_time_s = driver.get("last_snapshot_time_s")
 
     def write_checkpoint(self) -> None:
-        self.folder.write_checkpoint(self.state_dict())
-        self.folder.write_series(self.rows)
+        """Queue the checkpoint and series.csv (copies: the state moves on)."""
+        state = self.state_dict()
+        rows = state["driver"].pop("rows")
+        state = _copied(state)
+        state["driver"]["rows"] = list(rows)  # a row is not changed once recorded
+        self._writes.submit(self.folder.write_checkpoint, state)
+        self._writes.submit(self.folder.write_series, list(self.rows))
         self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
     def check_state(self) -> None:
-        """Raise :class:`SimulationDivergedError` with advice that fits the cause."""
+        """Raise :class:`SimulationDivergedError` with advice that fits the cause.
+
+        One reduction per array in the usual case: a sum is finite only if every entry is
+        (an overflowing sum of finite entries is re-checked entry by entry), and min/max
+        of η propagate NaN and ±inf.
+        """
+        model = self.scenario.model
+        if not model.eta.size:
+            self._diagnose_state()
+            return
+        lo, hi = float(model.eta.min()), float(model.eta.max())
+        if (
+            math.isfinite(float(np.sum(model.solid_activity)))
+            and math.isfinite(float(np.sum(model.c)))
+            and ETA_BOUNDS[0] <= lo
+            and hi <= ETA_BOUNDS[1]
+        ):
+            return
+        self._diagnose_state()
+
+    def _diagnose_state(self) -> None:
         model = self.scenario.model
         where = (
             f"at t = {self.scenario.time_s:.6g} s (step {model.steps}); the last good "
@@ -204,7 +258,21 @@ class Simulation:
 
     # -- loop -------------------------------------------------------------------------------
     def run(self, fresh: bool = True) -> str:
-        """Step to the end time; returns the stop reason."""
+        """Step to the end time; returns the stop reason once every file is written.
+
+        On any exception (a diverged state, Ctrl-C) the writes already queued are finished
+        first, so the last good checkpoint is on disk when the error reaches the caller.
+        """
+        try:
+            reason = self._step_to_end(fresh)
+        except BaseException:
+            self._writes.wait_quietly()
+            self._writes.close()
+            raise
+        self._writes.close()
+        return reason
+
+    def _step_to_end(self, fresh: bool) -> str:
         self._t_start = time.perf_counter()
         model = self.scenario.model
         if fresh:

@@ -4,7 +4,7 @@ A series ``NAME`` is the files of its snapshots in ``fields/`` and their index `
 (a ParaView collection: one ``DataSet`` per file with its simulated time in s). The field
 snapshots are the series ``snapshots`` (``snapshot_NNNN.vti``, VTK image data of every field,
 :func:`write_image_vtk`); a scenario adds its own series through
-:meth:`pfdem.scenarios.base.Scenario.write_extra_vtk` (the packing: ``dem_bodies`` and
+:meth:`pfdem.scenarios.base.Scenario.extra_vtk_writer` (the packing: ``dem_bodies`` and
 ``dem_contacts``, ``dem_bodies_NNNN.vtu`` ...), written by :func:`write_extra_vtk` at the same
 snapshots.
 
@@ -35,7 +35,7 @@ FIELD_SERIES = "snapshots"
 
 ExtraVtkWriter = Callable[[Path], Mapping[str, Path]]
 """``writer(stem)`` writes VTK files whose names start with ``stem.name`` and returns them by
-series name (see :meth:`pfdem.scenarios.base.Scenario.write_extra_vtk`)."""
+series name (see :meth:`pfdem.scenarios.base.Scenario.extra_vtk_writer`)."""
 
 
 def series_file_name(series: str, index: int, suffix: str) -> str:

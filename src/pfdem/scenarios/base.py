@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -13,6 +12,7 @@ from numpy.typing import NDArray
 from pfdem.config import Config, Section
 from pfdem.io.run_data import Snapshot
 from pfdem.io.run_folder import FieldSpec
+from pfdem.io.vtk_series import ExtraVtkWriter
 from pfdem.phasefield.model import PhaseFieldModel
 from pfdem.units import Scaling
 
@@ -101,15 +101,17 @@ class Scenario(ABC):
         """
         return None
 
-    def write_extra_vtk(self, stem: Path) -> dict[str, Path]:
-        """Write this snapshot's own VTK datasets (beyond the fields' image data) as files
-        named ``stem.name`` + any suffix; return them by series name.
+    def extra_vtk_writer(self) -> ExtraVtkWriter | None:
+        """This snapshot's own VTK datasets (beyond the fields' image data), as a writer bound
+        to the state now: ``writer(stem)`` writes files named ``stem.name`` + any suffix and
+        returns them by series name. None: no such datasets (the default).
 
-        Called at every snapshot of a run with ``output.vtk`` (:mod:`pfdem.io.vtk_series`):
-        the run folder moves each file onto ``fields/<series>_NNNN<suffix>`` and indexes it
-        in ``fields/<series>.pvd``. Default: none.
+        Called at every snapshot of a run with ``output.vtk`` (:mod:`pfdem.io.vtk_series`);
+        the writer runs later, on the run folder's background writer, so it must hold what it
+        writes and not read the scenario when called. The run folder moves each file onto
+        ``fields/<series>_NNNN<suffix>`` and indexes it in ``fields/<series>.pvd``.
         """
-        return {}
+        return None
 
     # -- checkpoints ------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:

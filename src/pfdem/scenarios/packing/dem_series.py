@@ -3,7 +3,7 @@
 Every field snapshot of a packing run carries the DEM state of the last coupling as ``dem_*``
 attributes (:meth:`Packing.snapshot_attrs`, :class:`pfdem.dem.DEMFrame`), read back by
 :func:`dem_frame_of`. With ``output.vtk = true`` the same state is written at each snapshot,
-while the run goes (:meth:`Packing.write_extra_vtk`, :mod:`pfdem.io.vtk_series`), as two
+while the run goes (:meth:`Packing.extra_vtk_writer`, :mod:`pfdem.io.vtk_series`), as two
 series in the run's ``fields/`` folder:
 
 * ``dem_bodies_NNNN.vtu`` / ``dem_contacts_NNNN.vtu`` (:func:`pfdem.dem.write_dem_frame_vtk`:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping
-from pathlib import Path
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -43,6 +43,7 @@ from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
 from pfdem.io.run_data import Snapshot
 from pfdem.io.run_folder import FieldSpec
+from pfdem.io.vtk_series import ExtraVtkWriter
 from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.tilt import tilt_warning
 from pfdem.scenarios.base import Scenario
@@ -489,9 +490,10 @@ class Packing(Scenario):
         """Σ η, c and the DEM state of every snapshot, for the movie (:func:`movie_frame`)."""
         return movie_frame(snapshot)
 
-    def write_extra_vtk(self, stem: Path) -> dict[str, Path]:
-        """The DEM bodies and contact network of the last coupling (:mod:`.dem_series`)."""
-        return {} if self.dem_frame is None else write_dem_vtk_series(self.dem_frame, stem)
+    def extra_vtk_writer(self) -> ExtraVtkWriter | None:
+        """The DEM bodies and contact network of the last coupling (:mod:`.dem_series`); each
+        coupling makes a new frame, so the writer holds this one."""
+        return None if self.dem_frame is None else partial(write_dem_vtk_series, self.dem_frame)
 
     def snapshot_attrs(self) -> Mapping[str, Any]:
         """The base attributes and the DEM state of the last coupling as ``dem_*`` arrays
