@@ -168,8 +168,8 @@ def tilt_estimate(config: Config) -> tuple[float, str] | None:
     rescale = (
         ""
         if factor == 1.0
-        else f" x chemistry.kinetics_reference_cell_m / {config.scenario.section_name}"
-        f".cell_size_m = {factor:.4g}"
+        else f" (both used x chemistry.kinetics_reference_cell_m / "
+        f"{config.scenario.section_name}.cell_size_m = {factor:.4g})"
     )
     keys = (
         f"max(k_diss a_s,max, k_prec (a_s,max - 1)) with chemistry.k_diss = {chem.k_diss!r}, "
