@@ -248,12 +248,6 @@ class ProcessPoolExecutor(Executor):
         if pool is None:
             return
         processes = list(getattr(pool, "_processes", {}).values())  # no public handle in 3.11
-        # What is still queued for the workers is dropped: without this, the queue's feeder
-        # thread can block on the pipe of a killed worker and hold up interpreter exit (the
-        # exit joins it), so an interrupted sweep would hang instead of exiting.
-        call_queue = getattr(pool, "_call_queue", None)
-        if call_queue is not None:
-            call_queue.cancel_join_thread()
         for process in processes:
             process.kill()
         pool.shutdown(wait=False, cancel_futures=True)
