@@ -71,6 +71,14 @@ def _alive(pids: set[int]) -> set[int]:
     return alive
 
 
+def _interruptible() -> None:
+    """Give the campaign Ctrl-C's default disposition: a test runner started in the background
+    of a non-interactive shell (``cmd &``) ignores SIGINT, its children inherit that, and a
+    Python started with SIGINT ignored keeps ignoring it (as a user's ``pfdem sweep ... &``
+    should)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out: Path) -> tuple[subprocess.Popen[str], set[int]]:
     """Start the slow campaign; return once the slow case runs and the others completed."""
     proc = subprocess.Popen(
@@ -78,6 +86,7 @@ def _start(out: Path) -> tuple[subprocess.Popen[str], set[int]]:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        preexec_fn=_interruptible,
     )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
