@@ -217,14 +217,17 @@ def test_a_cancelled_job_costs_a_rerun_of_its_case_and_nothing_else(tmp_path: Pa
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_an_interrupted_slurm_sweep_leaves_no_job(tmp_path: Path, signum: signal.Signals) -> None:
-    # cases of ~30 s: still running when the signal comes
-    campaign = _campaign(tmp_path, "planar_front.length_cells=2000", "run.end_time_s=8.64e6")
+    # cases of ~20 s (measured on the 2-core machine): still running when the signal comes
+    campaign = _campaign(tmp_path, "planar_front.length_cells=2000", "run.end_time_s=2.6e8")
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "pfdem.cli", "sweep", str(campaign), "--out", str(out), *CLUSTER],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        # Ctrl-C's default disposition even where the test runner was started as a background
+        # job (which ignores SIGINT, and its children inherit that)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 120
