@@ -18,9 +18,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
+
+from pfdem.io.vtk_series import pvd_text
 
 if TYPE_CHECKING:
     from pfdem.dem.system import DEMSystem
@@ -215,11 +216,5 @@ def write_dem_frame_vtk(frame: DEMFrame, stem: str | Path) -> tuple[Path, Path]:
 def write_pvd(path: str | Path, entries: Sequence[tuple[float, str | Path]]) -> Path:
     """Write a ParaView collection (.pvd) of (time in s, file) entries, files relative to it."""
     path = Path(path)
-    rows = "\n".join(
-        f'    <DataSet timestep="{t!r}" part="0" file={quoteattr(str(f))}/>' for t, f in entries
-    )
-    path.write_text(
-        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
-        f"{rows}\n  </Collection>\n</VTKFile>\n"
-    )
+    path.write_text(pvd_text((t, str(f)) for t, f in entries))
     return path

@@ -20,7 +20,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
@@ -62,19 +62,22 @@ def update_pvd(folder: Path, series: str, time_s: float, file_name: str) -> Path
     except (ElementTree.ParseError, ValueError):
         kept = []  # not written by pfdem (its writes are atomic): rebuilt from here on
     kept.append((float(time_s), file_name))
-    rows = (f'    <DataSet timestep="{t!r}" part="0" file={quoteattr(f)}/>' for t, f in kept)
-    text = "\n".join(
-        [
-            '<?xml version="1.0"?>',
-            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
-            "  <Collection>",
-            *rows,
-            "  </Collection>",
-            "</VTKFile>",
-        ]
-    )
-    write_text(pvd, text + "\n")
+    write_text(pvd, pvd_text(kept))
     return pvd
+
+
+def pvd_text(entries: Iterable[tuple[float, str]]) -> str:
+    """A ParaView collection (.pvd) of (time in s, file relative to the .pvd) entries."""
+    rows = (f'    <DataSet timestep="{t!r}" part="0" file={quoteattr(f)}/>' for t, f in entries)
+    lines = [
+        '<?xml version="1.0"?>',
+        '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+        "  <Collection>",
+        *rows,
+        "  </Collection>",
+        "</VTKFile>",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def _publish(written: Path, target: Path) -> None:
