@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from pfdem.config import Config, ConfigError
-from pfdem.phasefield.tilt import largest_coupled_tilt, tilt_warning
+from pfdem.phasefield.tilt import tilt_warning
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
-from pfdem.scenarios.common import kinetic_factor
+from pfdem.scenarios.common import coupled_tilt_bound
 
 log = logging.getLogger(__name__)
 
@@ -160,22 +160,7 @@ def tilt_estimate(config: Config) -> tuple[float, str] | None:
     if activity is None:
         return None
     a_s, load = activity
-    chem = config.chemistry
-    cell = getattr(config.scenario, "cell_size_m", None)
-    factor = 1.0 if cell is None else kinetic_factor(config, float(cell))
-    k_diss, k_prec = chem.k_diss * factor, chem.k_prec * factor
-    estimate = largest_coupled_tilt(k_diss, k_prec, a_s)
-    rescale = (
-        ""
-        if factor == 1.0
-        else f" (both used x chemistry.kinetics_reference_cell_m / "
-        f"{config.scenario.section_name}.cell_size_m = {factor:.4g})"
-    )
-    keys = (
-        f"max(k_diss a_s,max, k_prec (a_s,max - 1)) with chemistry.k_diss = {chem.k_diss!r}, "
-        f"k_prec = {chem.k_prec!r}{rescale}, a_s,max = {a_s:.4g} from {load}"
-    )
-    return estimate, keys
+    return coupled_tilt_bound(config, getattr(config.scenario, "cell_size_m", None), a_s, load)
 
 
 def tilt_warnings(config: Config) -> list[str]:

@@ -10,6 +10,7 @@ from pfdem.diffusion import make_diffusion_solver
 from pfdem.grid import Grid
 from pfdem.phasefield.free_energy import gradient_coefficient
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
+from pfdem.phasefield.tilt import largest_coupled_tilt
 from pfdem.units import Scaling
 
 
@@ -24,6 +25,29 @@ def kinetic_factor(config: Config, cell_size_m: float) -> float:
     """Mesh rescaling m^ref/m of the tilt (paper appendix); 1 when no reference is set."""
     reference = config.chemistry.kinetics_reference_cell_m
     return 1.0 if reference is None else reference / cell_size_m
+
+
+def coupled_tilt_bound(
+    config: Config, cell_size_m: float | None, solid_activity_max: float, source: str
+) -> tuple[float, str]:
+    """Bound of |e_d| under a_s <= ``solid_activity_max`` with the k the model uses (mesh-
+    rescaled, :func:`kinetic_factor`; none without a cell size), and the keys and values
+    that set it, ``source`` naming where a_s,max comes from
+    (:func:`~pfdem.phasefield.tilt.largest_coupled_tilt`)."""
+    chem = config.chemistry
+    factor = 1.0 if cell_size_m is None else kinetic_factor(config, float(cell_size_m))
+    estimate = largest_coupled_tilt(chem.k_diss * factor, chem.k_prec * factor, solid_activity_max)
+    rescale = (
+        ""
+        if factor == 1.0
+        else f" (both used x chemistry.kinetics_reference_cell_m / "
+        f"{config.scenario.section_name}.cell_size_m = {factor:.4g})"
+    )
+    keys = (
+        f"max(k_diss a_s,max, k_prec (a_s,max - 1)) with chemistry.k_diss = {chem.k_diss!r}, "
+        f"k_prec = {chem.k_prec!r}{rescale}, a_s,max = {solid_activity_max:.4g} from {source}"
+    )
+    return estimate, keys
 
 
 def phase_field_parameters(config: Config, cell_size_m: float) -> PhaseFieldParameters:

@@ -13,22 +13,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.config import Config
-from pfdem.phasefield.model import PhaseFieldParameters
-from pfdem.phasefield.tilt import largest_coupled_tilt, tilt_warning
+from pfdem.phasefield.tilt import tilt_warning
+from pfdem.scenarios.common import coupled_tilt_bound
+from pfdem.scenarios.packing.config import PackingSection
 
 
 def coupling_tilt(
-    params: PhaseFieldParameters, solid_activity: NDArray[np.float64], config: Config
+    solid_activity: NDArray[np.float64], config: Config, section: PackingSection
 ) -> tuple[float, str | None]:
     """The bound of |e_d| under ``solid_activity`` (dimensionless, as h) and the warning when
     it is beyond the travelling-wave range (None inside)."""
+    source = f"the most loaded contact (packing.stress_pa = {section.stress_pa!r})"
     largest = float(solid_activity.max())
-    tilt = largest_coupled_tilt(params.k_diss, params.k_prec, largest)
-    chem = config.chemistry
-    keys = (
-        f"max(k_diss a_s,max, k_prec (a_s,max - 1)) with chemistry.k_diss = {chem.k_diss!r}, "
-        f"k_prec = {chem.k_prec!r} (mesh-rescaled as the model uses them), a_s,max = "
-        f"{largest:.4g} of the most loaded contact (packing.stress_pa = "
-        f"{config.scenario.stress_pa!r})"  # type: ignore[attr-defined]
-    )
-    return tilt, tilt_warning(tilt, keys, params.barrier_height)
+    tilt, keys = coupled_tilt_bound(config, section.cell_size_m, largest, source)
+    return tilt, tilt_warning(tilt, keys, config.phase_field.barrier_height)

@@ -437,7 +437,7 @@ class Packing(Scenario):
 
     def _largest_tilt(self, a_s: NDArray[np.float64]) -> float:
         """:func:`coupling_tilt` of this coupling; its warning is logged once per run."""
-        tilt, text = coupling_tilt(self.model.params, a_s, self.config)
+        tilt, text = coupling_tilt(a_s, self.config, self.s)
         if text is not None and not self.tilt_warned:
             log.warning("coupling %d: %s", self.couplings, text)
             self.tilt_warned = True
