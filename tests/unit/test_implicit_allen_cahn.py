@@ -46,11 +46,11 @@ def test_dct_eigenvalues_are_those_of_the_stencil():
 
 def test_periodic_dirichlet_solver_inverts_its_stencil():
     nx, ny, dx, b = 12, 7, 0.1, 0.03
-    rhs = np.random.default_rng(2).normal(size=(nx, ny))
+    rhs = np.random.default_rng(2).normal(size=(ny, nx))  # (ny, nx): x contiguous
     x = _PeriodicDirichletSolver(nx, ny, dx).solve(rhs, b)
-    padded = np.zeros((nx, ny + 2))
-    padded[:, 1:-1] = x
-    lap = (np.roll(x, 1, 0) + np.roll(x, -1, 0) + padded[:, 2:] + padded[:, :-2] - 4 * x) / dx**2
+    padded = np.zeros((ny + 2, nx))
+    padded[1:-1] = x
+    lap = (np.roll(x, 1, 1) + np.roll(x, -1, 1) + padded[2:] + padded[:-2] - 4 * x) / dx**2
     assert np.abs(x - b * lap - rhs).max() < 1e-12
 
 

@@ -93,13 +93,16 @@ def test_pfhub_bm7(quick_results: dict[str, Any]) -> None:
     record = quick_results["pfhub_bm7"]
     _assert_converges(record)
     assert record["end_time"] == 8.0
-    assert set(record["schemes"]) == {"explicit", "imex_rk2"}
+    assert set(record["schemes"]) == {"explicit", "imex_rk2", "sbdf2"}
     for run in record["schemes"].values():
         _assert_converges(run)
-    imex = record["schemes"]["imex_rk2"]
-    # accuracy-driven step: an order of magnitude fewer steps, and the same error within 5 %
-    assert imex["steps"][-1] < 0.1 * 8.0 / (0.2 * (1.0 / 384) ** 2 / KAPPA)
-    np.testing.assert_allclose(imex["errors"], record["errors"], rtol=0.05)
+    for name in ("imex_rk2", "sbdf2"):
+        imex = record["schemes"][name]
+        # accuracy-driven step: an order of magnitude fewer steps, the same error within 5 %
+        assert imex["steps"][-1] < 0.1 * 8.0 / (0.2 * (1.0 / 384) ** 2 / KAPPA), name
+        np.testing.assert_allclose(imex["errors"], record["errors"], rtol=0.05, err_msg=name)
+    # one solve per step at twice the step: half the steps of imex_rk2 where not capped
+    assert record["schemes"]["sbdf2"]["steps"][1:] == [21, 42]
 
 
 @pytest.mark.parametrize("name", ["diffusion_cartesian", "diffusion_axisymmetric"])

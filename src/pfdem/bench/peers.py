@@ -4,11 +4,12 @@ Three comparisons, each reported as ratios ``t_peer / t_pfdem`` (above 1: pfdem 
 
 1. ``peer_bm7`` — PFHub BM7a (:mod:`pfdem.verification.pfhub_bm7`) to t = 8 at three
    resolutions, the L2 error of every code stated beside its time (same grid and step:
-   the time to reach the same error). Against py-pde also pfdem's ``imex_rk2`` scheme at
-   its accuracy-based step (half a cell of interface advance per step) on three finer
-   grids (``imex_rows``): time to solution at equal L2 error ("equal" as in
-   :mod:`pfdem.bench.imex`: the IMEX error within 5 % of py-pde's), with the goal of issue
-   11, ``t_py-pde / t_pfdem`` ≥ :data:`IMEX_GOAL`, stated per resolution.
+   the time to reach the same error). Against py-pde also pfdem's semi-implicit SBDF2
+   scheme at its accuracy-based step (one cell of interface advance per step, one
+   Helmholtz solve per step) on three finer grids (``imex_rows``): time to solution at
+   equal L2 error ("equal" as in :mod:`pfdem.bench.imex`: pfdem's error within 5 % of
+   py-pde's), with the goal of issue 11, ``t_py-pde / t_pfdem`` ≥ :data:`IMEX_GOAL`,
+   stated per resolution.
 2. ``peer_stiff_diffusion`` — 100 implicit steps (Δt = 1) on the stiff packing map
    (:func:`pfdem.bench.phasefield.packing_map`: κ_c = 0 in grains, 1 in the film, 100 in
    the pore) at 256², 512², 1024²; the max difference of the solutions is stated first.
@@ -45,8 +46,8 @@ TIME_BUDGET_S = 45.0
 """Per comparison: no new pair starts once this much time has been spent (after 2 pairs)."""
 
 IMEX_GOAL = 3.0
-"""Issue 11: pfdem ``imex_rk2`` at least 3× faster than py-pde's explicit scheme on BM7 at
-equal L2 error."""
+"""Issue 11: pfdem's semi-implicit BM7 scheme (SBDF2) at least 3× faster than py-pde's
+explicit scheme at equal L2 error."""
 
 
 def import_peer(name: str) -> Any | None:
@@ -116,7 +117,7 @@ def _skipped(name: str) -> dict[str, Any]:
 
 def bm7_comparison(quick: bool = False) -> dict[str, Any]:
     """PFHub BM7a at three resolutions: L2 errors and ``t_peer/t_pfdem`` per peer; against
-    py-pde also pfdem ``imex_rk2`` at three finer ones (:func:`bm7_imex_rows`)."""
+    py-pde also pfdem's SBDF2 at three finer ones (:func:`bm7_imex_rows`)."""
     from pfdem.bench import peer_models as pm
     from pfdem.verification.pfhub_bm7 import l2_error
 
@@ -144,7 +145,7 @@ def bm7_comparison(quick: bool = False) -> dict[str, Any]:
 def bm7_imex_rows(
     pde: Any, quick: bool = False, resolutions: list[int] | None = None
 ) -> list[dict[str, Any]]:
-    """pfdem ``imex_rk2`` (its step rule) against py-pde's explicit Euler on BM7 to t = 8.
+    """pfdem SBDF2 (its step rule) against py-pde's explicit Euler on BM7 to t = 8.
 
     Each row states both L2 errors, their ratio and whether they are equal (IMEX error ≤
     (1 + :data:`pfdem.bench.imex.EQUAL_ERROR_TOLERANCE`) × py-pde's), the step counts, the
@@ -154,14 +155,14 @@ def bm7_imex_rows(
     """
     from pfdem.bench import peer_models as pm
     from pfdem.bench.imex import EQUAL_ERROR_TOLERANCE
-    from pfdem.verification.pfhub_bm7 import l2_error_imex
+    from pfdem.verification.pfhub_bm7 import l2_error_sbdf2
 
     if resolutions is None:
         resolutions = [48, 64, 96] if quick else [128, 256, 384]
     end_time = 0.5 if quick else 8.0
     rows = []
     for nx in resolutions:
-        ours = functools.partial(l2_error_imex, nx, end_time=end_time)
+        ours = functools.partial(l2_error_sbdf2, nx, end_time=end_time)
         ours_error, ours_steps = ours()  # compiles the kernels outside the timing
         peer_run = pm.bm7_pypde(pde, nx, end_time)
         peer_error = peer_run()
@@ -171,7 +172,7 @@ def bm7_imex_rows(
         rows.append(
             {
                 "nx": nx,
-                "pfdem_scheme": "imex_rk2",
+                "pfdem_scheme": "sbdf2",
                 "pfdem_l2": ours_error,
                 "peer_l2": peer_error,
                 "error_ratio": error_ratio,

@@ -34,9 +34,10 @@ Error: ``L2 = (Σ (η_h - η)² Δx Δy)^½`` at t = 8 on the cell centres, for 
 (full: 128, 256, 512), ny = nx/2; coarser grids (√(2κ) = 1.8 Δx at nx = 64) are
 pre-asymptotic.
 
-Schemes: the case runs forward Euler (above) and the second-order IMEX scheme "imex_rk2"
-(:func:`l2_error_imex`, Laplacian implicit, step from the accuracy target of half a cell of
-interface advance per step, Δt ∝ Δx), described next.
+Schemes: the case runs forward Euler (above) and two second-order IMEX schemes with the
+Laplacian implicit and the step from an accuracy target (Δt ∝ Δx): "imex_rk2"
+(:func:`l2_error_imex`, two solves per step, half a cell of interface advance per step) and
+"sbdf2" (:func:`l2_error_sbdf2`, one solve per step, one cell per step), described next.
 
 Same equation, source and boundaries; the step is ARS(2,2,2) as in
 :mod:`pfdem.phasefield.implicit_allen_cahn`, with the explicit part
@@ -56,6 +57,21 @@ max|α_t| ≤ A₁ + A₂C₂, advances at most :data:`INTERFACE_CELLS_PER_STEP`
 Δt = c Δx / (A₁ + A₂C₂), at most the explicit double well's own limit 0.8 × 2/(2h).
 Δt ∝ Δx and the scheme is second order in time, so the error is O(Δx²) as with the explicit
 step Δt ≈ 0.2Δx²/κ, at far fewer steps (42 against 600 at n_x = 192 for c = 0.5).
+
+SBDF2 (semi-implicit backward differentiation, e.g. Ascher, Ruuth & Wetton 1995), one
+Helmholtz solve per step: the Laplacian and the known parts (the source S and the ghost
+rows G, functions of t alone) at tⁿ⁺¹, the double well R(η) = -2η(1-η)(1-2η) extrapolated,
+
+    (3ηⁿ⁺¹ - 4ηⁿ + ηⁿ⁻¹)/(2Δt) = κ∇²₀ηⁿ⁺¹ + κG(tⁿ⁺¹) + 2R(ηⁿ) - R(ηⁿ⁻¹) + S(tⁿ⁺¹),
+
+i.e. (I - (2Δtκ/3)∇²₀) ηⁿ⁺¹ = rhs (:func:`pfdem.verification.pfhub_bm7_kernels.sbdf2_rhs`,
+one pass). Taking S at tⁿ⁺¹ rather than extrapolating it is what makes one cell per step
+accurate: extrapolating S as well (plain SBDF2) gives 11 % more error than forward Euler at
+half a cell per step on nx = 128. The first step is ARS(2,2,2) (local error O(Δt³): the
+order stays 2; measured 2.0 in Δt on a fixed grid, ``tests/unit/test_pfhub_bm7_sbdf2.py``).
+Step: Δt = Δx/(A₁ + A₂C₂), at most :data:`SBDF2_REACTION_STEP_LIMIT` (the extrapolated
+well's stability: it binds at nx < 140). Error against forward Euler's: +1.8, +3.3, +3.7,
++4.2, +4.2 % at nx = 128, 192, 384, 512, 768 (−0.2 % at half a cell per step).
 
 Thresholds: observed order ≥ 1.8 (issue 2) for every scheme; and, as a sanity bound fixed a
 priori (not from the issue), L2 ≤ 1e-2 on the finest grid (3 % of ‖η‖₂ ≈ 0.35).
@@ -168,15 +184,21 @@ REACTION_STEP_LIMIT = STABILITY_SAFETY * 2.0 / 2.0
 nx ≤ 32, an interface under one cell wide, the run diverges and raises)."""
 
 
-def imex_step_size(nx: int, cells_per_step: float = INTERFACE_CELLS_PER_STEP) -> float:
-    """Δt = min(c Δx / max|α_t|, 0.8 × 2/(2h)) (before rounding to whole steps to t = 8)."""
-    return min(cells_per_step / nx / MAX_INTERFACE_SPEED, REACTION_STEP_LIMIT)
+def imex_step_size(
+    nx: int,
+    cells_per_step: float = INTERFACE_CELLS_PER_STEP,
+    reaction_limit: float = REACTION_STEP_LIMIT,
+) -> float:
+    """Δt = min(c Δx / max|α_t|, ``reaction_limit``) (before rounding to whole steps to t = 8)."""
+    return min(cells_per_step / nx / MAX_INTERFACE_SPEED, reaction_limit)
 
 
 class _PeriodicDirichletSolver:
-    """(I - b∇²₀) x = r on ``(nx, ny)``: FFT in x (periodic), a tridiagonal solve in y (zero
-    ghost rows) per Fourier mode (O(n_x n_y); a DST-I in y would need FFTs of the length
-    2(n_y + 1), which is prime-factor-unfriendly at n_y = 96, 192)."""
+    """(I - b∇²₀) u = r on ``(ny, nx)`` arrays (x contiguous): a real FFT along x (periodic),
+    then per Fourier mode a tridiagonal solve along y (zero ghost rows), O(n_x n_y). The
+    layout puts the FFT on contiguous rows and the tridiagonal sweeps over all modes on
+    contiguous rows too (real and imaginary parts as one real array); a DST-I along y would
+    need FFTs of the length 2(n_y + 1), which is prime-factor-unfriendly at n_y = 96, 192."""
 
     def __init__(self, nx: int, ny: int, dx: float) -> None:
         kx = np.arange(nx // 2 + 1, dtype=float)
@@ -186,45 +208,117 @@ class _PeriodicDirichletSolver:
         self._factors: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     def solve(self, rhs: NDArray[np.float64], coefficient: float) -> NDArray[np.float64]:
+        """u with (I - b∇²₀) u = ``rhs`` (``(ny, nx)``), b = ``coefficient``."""
         off = -coefficient / self.dx**2
         factors = self._factors.get(coefficient)
-        if factors is None:  # once per coefficient b (one per run: the step is fixed)
+        if factors is None:  # once per coefficient b (one or two per run: the step is fixed)
             diagonal = 1.0 - coefficient * self.lam_x - 2.0 * off
-            factors = kernels.tridiagonal_factor(diagonal, off, self.ny)
+            pivots, ratios = kernels.tridiagonal_factor(diagonal, off, self.ny)
+            # one factor per real and per imaginary part of each mode
+            factors = (np.repeat(pivots, 2, axis=1), np.repeat(ratios, 2, axis=1))
             self._factors[coefficient] = factors
-        modes = scipy.fft.rfft(rhs, axis=0)
-        kernels.tridiagonal_solve(modes, *factors, off)
-        result: NDArray[np.float64] = scipy.fft.irfft(modes, n=self.nx, axis=0)
+        modes = scipy.fft.rfft(rhs, axis=1)
+        kernels.tridiagonal_solve_rows(modes.view(np.float64), *factors, off)
+        result: NDArray[np.float64] = scipy.fft.irfft(modes, n=self.nx, axis=1, overwrite_x=True)
         return result
+
+
+def _grid(nx: int) -> tuple[int, float, NDArray[np.float64], NDArray[np.float64]]:
+    if nx % 2:
+        raise ValueError(f"nx must be even (ny = nx/2), got {nx}")
+    dx = 1.0 / nx
+    x = (np.arange(nx, dtype=np.float64) + 0.5) * dx
+    y = (np.arange(nx // 2, dtype=np.float64) + 0.5) * dx
+    return nx // 2, dx, x, y
+
+
+def _ars_step(
+    eta: NDArray[np.float64],
+    t: float,
+    dt: float,
+    x: NDArray[np.float64],
+    dx: float,
+    solver: _PeriodicDirichletSolver,
+) -> NDArray[np.float64]:
+    """One ARS(2,2,2) step from ``eta`` ``(nx, ny)`` at ``t`` (the passes work on ``(nx, ny)``,
+    the solver on ``(ny, nx)``: two transposed copies per solve)."""
+    b = GAMMA * dt * KAPPA
+    rate0, rhs = np.empty_like(eta), np.empty_like(eta)
+    kernels.imex_first_stage(eta, x, dx, t, GAMMA * dt, b, rate0, rhs)
+    stage = np.ascontiguousarray(solver.solve(np.ascontiguousarray(rhs.T), b).T)
+    kernels.imex_second_stage(eta, stage, rate0, x, dx, t, GAMMA, DELTA, dt, b, rhs)
+    return np.ascontiguousarray(solver.solve(np.ascontiguousarray(rhs.T), b).T)
+
+
+def imex_final(nx: int, steps: int, end_time: float = END_TIME) -> NDArray[np.float64]:
+    """η ``(nx, nx/2)`` at ``end_time`` after ``steps`` equal ARS(2,2,2) steps from t = 0."""
+    ny, dx, x, y = _grid(nx)
+    dt = end_time / steps
+    solver = _PeriodicDirichletSolver(nx, ny, dx)
+    eta = exact_solution(x, y, 0.0)
+    for n in range(steps):
+        eta = _ars_step(eta, n * dt, dt, x, dx, solver)
+    return eta
+
+
+def _final_error(eta: NDArray[np.float64], nx: int, end_time: float, name: str) -> float:
+    if not np.all(np.isfinite(eta)):
+        raise FloatingPointError(f"BM7 {name} run diverged at nx = {nx}")
+    _, dx, x, y = _grid(nx)
+    difference = eta - exact_solution(x, y, end_time)
+    return float(np.sqrt(np.sum(difference**2) * dx * dx))
 
 
 def l2_error_imex(
     nx: int, cells_per_step: float = INTERFACE_CELLS_PER_STEP, end_time: float = END_TIME
 ) -> tuple[float, int]:
     """L2 error at ``end_time`` on ``nx × nx/2`` cells with ARS(2,2,2); returns (error, steps)."""
-    if nx % 2:
-        raise ValueError(f"nx must be even (ny = nx/2), got {nx}")
-    ny = nx // 2
-    dx = 1.0 / nx
-    x = (np.arange(nx, dtype=np.float64) + 0.5) * dx
-    y = (np.arange(ny, dtype=np.float64) + 0.5) * dx
     steps = max(1, math.ceil(end_time / imex_step_size(nx, cells_per_step)))
+    return _final_error(imex_final(nx, steps, end_time), nx, end_time, "imex_rk2"), steps
+
+
+SBDF2_CELLS_PER_STEP = 1.0
+"""Accuracy target of the SBDF2 step: largest interface advance per step [cells]."""
+
+SBDF2_REACTION_STEP_LIMIT = STABILITY_SAFETY * (4.0 / 3.0) / 2.0
+"""Stability limit of SBDF2's extrapolated double well, 0.8 × (4/3)/(2h): the explicit part
+2Rⁿ - Rⁿ⁻¹ of y' = λy is stable for λΔt ≥ -4/3 (root ζ = -1 of
+3ζ² - 4ζ + 1 = 2λΔt(2ζ - 1)), and R' = -2h in the bulk (η = 0, 1)."""
+
+
+def sbdf2_final(nx: int, steps: int, end_time: float = END_TIME) -> NDArray[np.float64]:
+    """η ``(nx, nx/2)`` at ``end_time`` after ``steps`` equal SBDF2 steps from t = 0.
+
+    The first step is ARS(2,2,2) (local error O(Δt³), so the global order stays 2); the
+    loop runs on ``(ny, nx)`` arrays, the layout of the solve, transposed back at the end.
+    """
+    ny, dx, x, y = _grid(nx)
     dt = end_time / steps
     solver = _PeriodicDirichletSolver(nx, ny, dx)
-    b = GAMMA * dt * KAPPA
-
-    eta = exact_solution(x, y, 0.0)
-    rate0, rhs = np.empty((nx, ny)), np.empty((nx, ny))
-    for n in range(steps):
-        t = n * dt
-        kernels.imex_first_stage(eta, x, dx, t, GAMMA * dt, b, rate0, rhs)
-        stage = solver.solve(rhs, b)
-        kernels.imex_second_stage(eta, stage, rate0, x, dx, t, GAMMA, DELTA, dt, b, rhs)
+    eta0 = exact_solution(x, y, 0.0)
+    if steps == 1:
+        return _ars_step(eta0, 0.0, dt, x, dx, solver)
+    eta1 = _ars_step(eta0, 0.0, dt, x, dx, solver)
+    # H = -(η⁰ + 2Δt R(η⁰))/3 for the first SBDF2 step
+    history = np.ascontiguousarray(
+        (-(eta0 - 4.0 * dt * eta0 * (1.0 - eta0) * (1.0 - 2.0 * eta0)) / 3.0).T
+    )
+    eta = np.ascontiguousarray(eta1.T)
+    rhs = np.empty_like(eta)
+    b = 2.0 * dt * KAPPA / 3.0
+    for n in range(1, steps):
+        kernels.sbdf2_rhs(eta, history, x, dx, (n + 1) * dt, dt, b, rhs)
         eta = solver.solve(rhs, b)
-    if not np.all(np.isfinite(eta)):
-        raise FloatingPointError(f"BM7 IMEX run diverged at nx = {nx}, dt = {dt:.3g}")
-    difference = eta - exact_solution(x, y, steps * dt)
-    return float(np.sqrt(np.sum(difference**2) * dx * dx)), steps
+    return np.ascontiguousarray(eta.T)
+
+
+def l2_error_sbdf2(
+    nx: int, cells_per_step: float = SBDF2_CELLS_PER_STEP, end_time: float = END_TIME
+) -> tuple[float, int]:
+    """L2 error at ``end_time`` on ``nx × nx/2`` cells with SBDF2; returns (error, steps)."""
+    step = imex_step_size(nx, cells_per_step, SBDF2_REACTION_STEP_LIMIT)
+    steps = max(1, math.ceil(end_time / step))
+    return _final_error(sbdf2_final(nx, steps, end_time), nx, end_time, "sbdf2"), steps
 
 
 def _scheme_record(resolutions: list[int], errors: list[float]) -> CaseResult:
@@ -245,8 +339,8 @@ def case_pfhub_bm7(quick: bool) -> CaseResult:
     -------
     record : the explicit scheme's ``error`` (L2 on the finest grid), ``order`` and
         per-resolution errors at the top level, ``threshold`` (sanity bound 1e-2);
-        ``schemes`` holds the record of "explicit" and "imex_rk2" (with its step counts);
-        ``passed`` only if both passed
+        ``schemes`` holds the record of "explicit", "imex_rk2" and "sbdf2" (with their step
+        counts); ``passed`` only if all three passed
     """
     resolutions = [96, 192, 384] if quick else [128, 256, 512]
     explicit = _scheme_record(resolutions, [l2_error(nx) for nx in resolutions])
@@ -254,11 +348,16 @@ def case_pfhub_bm7(quick: bool) -> CaseResult:
     imex = _scheme_record(resolutions, [error for error, _ in imex_runs])
     imex["steps"] = [steps for _, steps in imex_runs]
     imex["interface_cells_per_step"] = INTERFACE_CELLS_PER_STEP
+    sbdf2_runs = [l2_error_sbdf2(nx) for nx in resolutions]
+    sbdf2 = _scheme_record(resolutions, [error for error, _ in sbdf2_runs])
+    sbdf2["steps"] = [steps for _, steps in sbdf2_runs]
+    sbdf2["interface_cells_per_step"] = SBDF2_CELLS_PER_STEP
+    schemes = {"explicit": explicit, "imex_rk2": imex, "sbdf2": sbdf2}
     return {
         **explicit,
         "threshold": L2_THRESHOLD,
-        "passed": explicit["passed"] and imex["passed"],
+        "passed": all(record["passed"] for record in schemes.values()),
         "metric": "L2 error at t = 8 on the finest grid",
         "end_time": END_TIME,
-        "schemes": {"explicit": explicit, "imex_rk2": imex},
+        "schemes": schemes,
     }

@@ -19,9 +19,10 @@ The explicit run (:func:`explicit_run`) is the whole time loop in one compiled f
 per step one pass over the cells computes the source, the exact ghost rows, the periodic
 neighbours (indices, no copies), the 5-point Laplacian and the forward-Euler update into a
 second buffer; nothing is allocated per step. The IMEX passes (:func:`imex_first_stage`,
-:func:`imex_second_stage`) build the two right-hand sides of ARS(2,2,2) in one pass each;
-the solves are :func:`tridiagonal_factor` / :func:`tridiagonal_solve` in the x-Fourier
-basis.
+:func:`imex_second_stage`) build the two right-hand sides of ARS(2,2,2) in one pass each,
+:func:`sbdf2_rhs` the one of an SBDF2 step (on ``(ny, nx)`` arrays, x contiguous, the
+layout of the solve); the solves are :func:`tridiagonal_factor` /
+:func:`tridiagonal_solve_rows` in the x-Fourier basis.
 """
 
 from __future__ import annotations
@@ -226,6 +227,41 @@ def imex_second_stage(
 
 
 @numba.njit(cache=True)
+def sbdf2_rhs(
+    eta: NDArray[np.float64],
+    history: NDArray[np.float64],
+    x: NDArray[np.float64],
+    dx: float,
+    t_new: float,
+    dt: float,
+    coefficient: float,
+    rhs: NDArray[np.float64],
+) -> None:
+    """Right-hand side of one SBDF2 step, in one pass; arrays ``(ny, nx)`` (x contiguous).
+
+    rhs = (4ηⁿ - ηⁿ⁻¹)/3 + (2Δt/3)[2R(ηⁿ) - R(ηⁿ⁻¹) + S(tⁿ⁺¹)] + b G(tⁿ⁺¹),
+    R(η) = -2η(1-η)(1-2η), b = ``coefficient`` = 2Δtκ/3, G: the ghost rows' exact η / Δx²
+    on the first and last rows. ``history`` holds H = -(ηⁿ⁻¹ + 2Δt R(ηⁿ⁻¹))/3 on entry and
+    -(ηⁿ + 2Δt R(ηⁿ))/3 (the next step's H) on return.
+    """
+    ny, nx = eta.shape
+    ratio = math.exp(-2.0 * dx / S2K)
+    source = np.empty(ny)
+    third = 1.0 / 3.0
+    for i in range(nx):
+        sin1, cos1 = math.sin(B1 * x[i]), math.cos(B1 * x[i])
+        a, a_t, a_x, a_xx = column_alpha(sin1, cos1, x[i], t_new)
+        low, high = column_source(a, a_t, a_x, a_xx, dx, ratio, source)
+        for j in range(ny):
+            e = eta[j, i]
+            update = e + 2.0 * dt * (-2.0 * e * (1.0 - e) * (1.0 - 2.0 * e))
+            rhs[j, i] = 2.0 * third * (update + e + dt * source[j]) + history[j, i]
+            history[j, i] = -third * update
+        rhs[0, i] += coefficient * (low / dx**2)
+        rhs[ny - 1, i] += coefficient * (high / dx**2)
+
+
+@numba.njit(cache=True)
 def tridiagonal_factor(
     diagonal: NDArray[np.float64], off: float, n: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -244,21 +280,21 @@ def tridiagonal_factor(
 
 
 @numba.njit(cache=True)
-def tridiagonal_solve(
-    modes: NDArray[np.complex128],
+def tridiagonal_solve_rows(
+    values: NDArray[np.float64],
     inverse_pivot: NDArray[np.float64],
     ratio: NDArray[np.float64],
     off: float,
 ) -> None:
-    """In place, per row k of ``modes`` ``(k, n)``, the solve factored by
-    :func:`tridiagonal_factor` (the sweeps along j run over all k at once: the rows are
-    independent, so the inner loop has no dependency chain)."""
-    n_modes, n = modes.shape
-    for k in range(n_modes):
-        modes[k, 0] *= inverse_pivot[0, k]
+    """In place, per column k of ``values`` ``(n, m)``, the solve along j factored by
+    :func:`tridiagonal_factor` (factors of the shape of ``values``). The sweeps along j run
+    over all k at once on contiguous rows (no dependency chain in the inner loop)."""
+    n, m = values.shape
+    for k in range(m):
+        values[0, k] *= inverse_pivot[0, k]
     for j in range(1, n):
-        for k in range(n_modes):
-            modes[k, j] = (modes[k, j] - off * modes[k, j - 1]) * inverse_pivot[j, k]
+        for k in range(m):
+            values[j, k] = (values[j, k] - off * values[j - 1, k]) * inverse_pivot[j, k]
     for j in range(n - 2, -1, -1):
-        for k in range(n_modes):
-            modes[k, j] -= ratio[j + 1, k] * modes[k, j + 1]
+        for k in range(m):
+            values[j, k] -= ratio[j + 1, k] * values[j + 1, k]

@@ -63,7 +63,7 @@ def test_imex_rows_against_pypde_state_both_errors_and_the_goal() -> None:
     rows = peers.bm7_imex_rows(pde, quick=True, resolutions=[48])
     assert [row["nx"] for row in rows] == [48]
     for row in rows:
-        assert row["pfdem_scheme"] == "imex_rk2"
+        assert row["pfdem_scheme"] == "sbdf2"
         assert row["pfdem_steps"] < row["peer_steps"]  # the larger, accuracy-based step
         assert row["error_ratio"] == pytest.approx(row["pfdem_l2"] / row["peer_l2"])
         assert row["goal"] == peers.IMEX_GOAL
