@@ -16,11 +16,13 @@ def _well(e: np.ndarray) -> np.ndarray:
     return -2 * e * (1 - e) * (1 - 2 * e)
 
 
-def test_sbdf2_pass_equals_the_numpy_formula() -> None:
-    nx, ny = 24, 12
+@pytest.mark.parametrize(("nx", "t_new"), [(24, 2.3), (400, 8.0)])
+def test_sbdf2_pass_equals_the_numpy_formula(nx: int, t_new: float) -> None:
+    """The row-wise recurrence of S and the ghost rows equal the per-cell tanh formulas."""
+    ny = nx // 2
     dx = 1.0 / nx
     x, y = (np.arange(nx) + 0.5) * dx, (np.arange(ny) + 0.5) * dx
-    t_new, dt = 2.3, 0.4
+    dt = 0.4
     b = 2 * dt * bm7.KAPPA / 3
     rng = np.random.default_rng(5)
     eta = bm7.exact_solution(x, y, t_new - dt) + 0.01 * rng.normal(size=(nx, ny))

@@ -227,6 +227,13 @@ def imex_second_stage(
 
 
 @numba.njit(cache=True)
+def _eta_from_decay(decay: float, at_or_above: bool) -> float:
+    """η = ½(1 - tanh u) from d = exp(-2|u|) and the sign of u (u ≥ 0 at or above α)."""
+    tanh_abs = (1.0 - decay) / (1.0 + decay)
+    return 0.5 * (1.0 - tanh_abs) if at_or_above else 0.5 * (1.0 + tanh_abs)
+
+
+@numba.njit(cache=True)
 def sbdf2_rhs(
     eta: NDArray[np.float64],
     history: NDArray[np.float64],
@@ -243,21 +250,48 @@ def sbdf2_rhs(
     R(η) = -2η(1-η)(1-2η), b = ``coefficient`` = 2Δtκ/3, G: the ghost rows' exact η / Δx²
     on the first and last rows. ``history`` holds H = -(ηⁿ⁻¹ + 2Δt R(ηⁿ⁻¹))/3 on entry and
     -(ηⁿ + 2Δt R(ηⁿ))/3 (the next step's H) on return.
+
+    The pass runs along the contiguous rows: S uses the recurrence of
+    :func:`column_source` for all columns at once, d = exp(-2|u|) being, row after row,
+    ``above`` = exp(-2(y_j - α)/√(2κ)) (multiplied by r = exp(-2Δx/√(2κ))) where y_j ≥ α
+    and ``below`` = exp(2(y_j - α)/√(2κ)) (divided by r) where y_j < α, both started by one
+    exp each at the ghost row y = -Δx/2.
     """
     ny, nx = eta.shape
     ratio = math.exp(-2.0 * dx / S2K)
-    source = np.empty(ny)
-    third = 1.0 / 3.0
+    inverse_ratio = 1.0 / ratio
+    alpha, drive, slope2 = np.empty(nx), np.empty(nx), np.empty(nx)
+    above, below, low = np.empty(nx), np.empty(nx), np.empty(nx)
     for i in range(nx):
-        sin1, cos1 = math.sin(B1 * x[i]), math.cos(B1 * x[i])
-        a, a_t, a_x, a_xx = column_alpha(sin1, cos1, x[i], t_new)
-        low, high = column_source(a, a_t, a_x, a_xx, dx, ratio, source)
-        for j in range(ny):
+        a, a_t, a_x, a_xx = column_alpha(math.sin(B1 * x[i]), math.cos(B1 * x[i]), x[i], t_new)
+        alpha[i] = a
+        drive[i] = (a_t - KAPPA * a_xx) / S2K
+        slope2[i] = a_x * a_x
+        u_ghost = (-0.5 * dx - a) / S2K
+        above[i] = math.exp(-2.0 * u_ghost) * ratio  # advanced to row j = 0
+        below[i] = math.exp(2.0 * u_ghost) * inverse_ratio
+        ghost_above = u_ghost >= 0.0
+        low[i] = _eta_from_decay(math.exp(-2.0 * abs(u_ghost)), ghost_above)
+    third = 1.0 / 3.0
+    for j in range(ny):
+        y = (j + 0.5) * dx
+        for i in range(nx):  # branch-free: vectorisable
+            at_or_above = y >= alpha[i]
+            d = above[i] if at_or_above else below[i]
+            inv = 1.0 / (1.0 + d)
+            tanh_u = (1.0 - d) * inv if at_or_above else (d - 1.0) * inv
+            source = 0.5 * (4.0 * d * inv * inv) * (drive[i] - tanh_u * slope2[i])
             e = eta[j, i]
             update = e + 2.0 * dt * (-2.0 * e * (1.0 - e) * (1.0 - 2.0 * e))
-            rhs[j, i] = 2.0 * third * (update + e + dt * source[j]) + history[j, i]
+            rhs[j, i] = 2.0 * third * (update + e + dt * source) + history[j, i]
             history[j, i] = -third * update
-        rhs[0, i] += coefficient * (low / dx**2)
+            above[i] *= ratio
+            below[i] *= inverse_ratio
+    y_high = (ny + 0.5) * dx
+    for i in range(nx):
+        at_or_above = y_high >= alpha[i]
+        high = _eta_from_decay(above[i] if at_or_above else below[i], at_or_above)
+        rhs[0, i] += coefficient * (low[i] / dx**2)
         rhs[ny - 1, i] += coefficient * (high / dx**2)
 
 
