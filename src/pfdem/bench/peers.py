@@ -142,6 +142,26 @@ def bm7_comparison(quick: bool = False) -> dict[str, Any]:
     return out
 
 
+MIN_SAMPLE_S = 0.05
+"""Shortest pfdem sample in :func:`bm7_imex_rows` [s] (back-to-back runs of its solve)."""
+
+
+def _repeated(fn: Callable[[], Any], runs: int) -> None:
+    for _ in range(runs):
+        fn()
+
+
+def _per_run(timing: dict[str, Any], runs: int) -> dict[str, Any]:
+    """The timing of :func:`alternate_ratio` with pfdem's samples of ``runs`` runs each,
+    per run (the spread, a relative measure, is unchanged)."""
+    return {
+        **timing,
+        "ratio": timing["ratio"] * runs,
+        "ratios": [ratio * runs for ratio in timing["ratios"]],
+        "pfdem_best_s": timing["pfdem_best_s"] / runs,
+    }
+
+
 def bm7_imex_rows(
     pde: Any, quick: bool = False, resolutions: list[int] | None = None
 ) -> list[dict[str, Any]]:
@@ -150,6 +170,8 @@ def bm7_imex_rows(
     Each row states both L2 errors, their ratio and whether they are equal (IMEX error ≤
     (1 + :data:`pfdem.bench.imex.EQUAL_ERROR_TOLERANCE`) × py-pde's), the step counts, the
     timing of :func:`alternate_ratio` and ``goal_met``: equal errors and ratio ≥ IMEX_GOAL.
+    A pfdem sample is ``pfdem_runs_per_sample`` back-to-back runs (at least
+    :data:`MIN_SAMPLE_S` in all), a py-pde sample one run; times and ratios are per run.
     ``quick``: nx = 48, 64, 96 to t = 0.5 (else 128, 256, 384 to t = 8); ``resolutions``
     overrides the grids.
     """
@@ -164,9 +186,12 @@ def bm7_imex_rows(
     for nx in resolutions:
         ours = functools.partial(l2_error_sbdf2, nx, end_time=end_time)
         ours_error, ours_steps = ours()  # compiles the kernels outside the timing
+        # runs of a few ms: one sample of several back-to-back runs, so that one preemption
+        # on a loaded machine does not decide a pair; times and ratios are per run
+        runs = max(1, math.ceil(MIN_SAMPLE_S / _timed(ours)[0]))
         peer_run = pm.bm7_pypde(pde, nx, end_time)
         peer_error = peer_run()
-        timing = alternate_ratio(ours, peer_run)
+        timing = _per_run(alternate_ratio(functools.partial(_repeated, ours, runs), peer_run), runs)
         error_ratio = ours_error / peer_error
         equal = error_ratio <= 1.0 + EQUAL_ERROR_TOLERANCE
         rows.append(
@@ -178,6 +203,7 @@ def bm7_imex_rows(
                 "error_ratio": error_ratio,
                 "equal_error": bool(equal),
                 "pfdem_steps": ours_steps,
+                "pfdem_runs_per_sample": runs,
                 "peer_steps": pm.bm7_explicit_steps(nx, end_time),
                 **timing,
                 "goal": IMEX_GOAL,

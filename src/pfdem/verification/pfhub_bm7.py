@@ -70,7 +70,7 @@ accurate: extrapolating S as well (plain SBDF2) gives 11 % more error than forwa
 half a cell per step on nx = 128. The first step is ARS(2,2,2) (local error O(Δt³): the
 order stays 2; measured 2.0 in Δt on a fixed grid, ``tests/unit/test_pfhub_bm7_sbdf2.py``).
 Step: Δt = Δx/(A₁ + A₂C₂), at most :data:`SBDF2_REACTION_STEP_LIMIT` (the extrapolated
-well's stability: it binds at nx < 140). Error against forward Euler's: +1.8, +3.3, +3.7,
+well's stability: it binds at nx < 140). Error against forward Euler's: +1.8, +3.2, +3.7,
 +4.2, +4.2 % at nx = 128, 192, 384, 512, 768 (−0.2 % at half a cell per step).
 
 Thresholds: observed order ≥ 1.8 (issue 2) for every scheme; and, as a sanity bound fixed a

@@ -65,7 +65,17 @@ def test_imex_rows_against_pypde_state_both_errors_and_the_goal() -> None:
     for row in rows:
         assert row["pfdem_scheme"] == "sbdf2"
         assert row["pfdem_steps"] < row["peer_steps"]  # the larger, accuracy-based step
+        assert row["pfdem_runs_per_sample"] >= 1
         assert row["error_ratio"] == pytest.approx(row["pfdem_l2"] / row["peer_l2"])
         assert row["goal"] == peers.IMEX_GOAL
         assert row["goal_met"] == (row["equal_error"] and row["ratio"] >= peers.IMEX_GOAL)
         assert math.isfinite(row["ratio"]) and row["ratio"] > 0
+
+
+def test_samples_of_several_runs_are_reported_per_run() -> None:
+    calls: list[int] = []
+    peers._repeated(lambda: calls.append(1), 4)
+    assert len(calls) == 4
+    timing = {"ratio": 2.0, "ratios": [1.5, 2.0], "pfdem_best_s": 0.08, "spread": 0.1}
+    per_run = peers._per_run(timing, 4)
+    assert per_run == {"ratio": 8.0, "ratios": [6.0, 8.0], "pfdem_best_s": 0.02, "spread": 0.1}
