@@ -142,8 +142,8 @@ def bm7_comparison(quick: bool = False) -> dict[str, Any]:
     return out
 
 
-MIN_SAMPLE_S = 0.05
-"""Shortest pfdem sample in :func:`bm7_imex_rows` [s] (back-to-back runs of its solve)."""
+MAX_SAMPLE_S = 0.5
+"""Longest pfdem sample in :func:`bm7_imex_rows` [s] (back-to-back runs of its solve)."""
 
 
 def _repeated(fn: Callable[[], Any], runs: int) -> None:
@@ -170,8 +170,8 @@ def bm7_imex_rows(
     Each row states both L2 errors, their ratio and whether they are equal (IMEX error ≤
     (1 + :data:`pfdem.bench.imex.EQUAL_ERROR_TOLERANCE`) × py-pde's), the step counts, the
     timing of :func:`alternate_ratio` and ``goal_met``: equal errors and ratio ≥ IMEX_GOAL.
-    A pfdem sample is ``pfdem_runs_per_sample`` back-to-back runs (at least
-    :data:`MIN_SAMPLE_S` in all), a py-pde sample one run; times and ratios are per run.
+    A pfdem sample is ``pfdem_runs_per_sample`` back-to-back runs (as long as one py-pde
+    run, at most :data:`MAX_SAMPLE_S`), a py-pde sample one run; times and ratios are per run.
     ``quick``: nx = 48, 64, 96 to t = 0.5 (else 128, 256, 384 to t = 8); ``resolutions``
     overrides the grids.
     """
@@ -186,11 +186,14 @@ def bm7_imex_rows(
     for nx in resolutions:
         ours = functools.partial(l2_error_sbdf2, nx, end_time=end_time)
         ours_error, ours_steps = ours()  # compiles the kernels outside the timing
-        # runs of a few ms: one sample of several back-to-back runs, so that one preemption
-        # on a loaded machine does not decide a pair; times and ratios are per run
-        runs = max(1, math.ceil(MIN_SAMPLE_S / _timed(ours)[0]))
         peer_run = pm.bm7_pypde(pde, nx, end_time)
-        peer_error = peer_run()
+        peer_error = peer_run()  # compiles py-pde's stepper
+        # pfdem's run takes a few ms: a sample of back-to-back runs lasting about one py-pde
+        # run (at most MAX_SAMPLE_S), so that both sides of a pair see the same share of a
+        # loaded machine's cores; times and ratios are per run
+        ours_s = min(_timed(ours)[0] for _ in range(3))
+        peer_s = _timed(peer_run)[0]
+        runs = max(1, min(round(peer_s / ours_s), math.ceil(MAX_SAMPLE_S / ours_s)))
         timing = _per_run(alternate_ratio(functools.partial(_repeated, ours, runs), peer_run), runs)
         error_ratio = ours_error / peer_error
         equal = error_ratio <= 1.0 + EQUAL_ERROR_TOLERANCE
