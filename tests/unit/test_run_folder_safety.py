@@ -260,3 +260,15 @@ def test_finished_run_resumes_only_to_a_later_end_without_duplicate_snapshots(
             times.append(ds.attrs["time_s"])
     assert np.all(np.diff(times) > 0), times
     assert times[-1] == pytest.approx(259200.0)
+
+
+def test_series_rows_of_an_older_version_get_nan_in_a_new_column(tmp_path):
+    """A run resumed from a checkpoint of a version that recorded fewer columns writes every
+    column, NaN where an old row has none (the fits then fall back, e.g. coupling_time_s)."""
+    folder = RunFolder(tmp_path)
+    folder.write_series(
+        [{"time_s": 0.0, "strain": 0.0}, {"time_s": 1.0, "strain": 0.1, "coupling_time_s": 0.5}]
+    )
+    series = folder.read_series()
+    assert list(series) == ["time_s", "strain", "coupling_time_s"]
+    assert np.isnan(series["coupling_time_s"][0]) and series["coupling_time_s"][1] == 0.5

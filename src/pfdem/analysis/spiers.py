@@ -13,8 +13,9 @@
   :func:`late_local_exponent`: its median over the late part of the run, NaN with a reason
   when that part holds too few strain levels;
 - :func:`spiers_summary`: all of these as the flat ``spiers_*`` keys of a run's summary;
-- :func:`strain_levels`: the history at the couplings (the first point of each run of equal
-  strain), which the windows and the local exponent are computed on.
+- :func:`strain_levels`: the history at the couplings (one point per run of equal strain, at
+  the time of the coupling that set it when the series records it), which the windows and the
+  local exponent are computed on.
 
 Every fit reports the correlation r between ε and the fitted ε (the paper's "r ≈ 0.997") and
 95 % confidence intervals (Student's t on the residual degrees of freedom, transformed through
@@ -38,6 +39,10 @@ SPIERS_WINDOWS = ("whole", "eps_le_0.05", "eps_le_0.1", "late")
 
 MIN_POINTS = 4
 """Fewest points a window needs to be fitted."""
+
+EDGE = 1.0 - 1e-9
+"""A level at the start of the late window to round-off is in it (evenly spaced couplings put
+one there exactly)."""
 
 LOG_FLOAT_MAX = math.log(np.finfo(float).max)
 """Largest ln of a finite float (a Spiers k beyond it is not a fit)."""
@@ -275,43 +280,99 @@ def fit_spiers_offset(
     )
 
 
-def strain_levels(t: ArrayLike, eps: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The first point of each run of equal strain (points with t > 0 and ε > 0).
+def strain_levels(
+    t: ArrayLike, eps: ArrayLike, level_times: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One point per run of equal strain (rows with t > 0 and ε > 0), at its exact time.
 
     In a PF-DEM run ε changes only when the DEM moves the grain, at a coupling; series rows
     written more often than the couplings repeat the last value. Across a repeated value the
     local slope d ln ε / d ln t is 0, or round-off (≈ 1e-13, i.e. n_loc ≈ 1e12), and a window
-    that holds one plateau fits b → 0. Each level keeps the time of its first row, the first
-    time the new strain was seen.
+    that holds one plateau fits b → 0. So each run of equal strain is one level, and the level
+    takes the time at which that strain was set: ``level_times`` at its first row (the
+    series' ``coupling_time_s``, the time of the latest coupling). Where ``level_times`` is
+    None or NaN (run folders written before that column, rows of a run resumed from such a
+    checkpoint) the level keeps the time of its first row instead, which lags the coupling by
+    up to one row interval (the fallback).
+
+    Parameters
+    ----------
+    t : row times [s], shape (m,)
+    eps : strain ε of each row (dimensionless), shape (m,)
+    level_times : time [s] at which each row's strain was set, 0 ≤ level_times ≤ t, shape
+        (m,); NaN where unknown
 
     Returns
     -------
-    t, eps : the levels, in time order
+    t, eps : the levels, in time order (a level set at t = 0 is dropped)
     """
-    ta, ea = _history(t, eps)
-    new = np.ones(ta.size, dtype=bool)
-    new[1:] = ea[1:] != ea[:-1]
-    return ta[new], ea[new]
+    times, strains, _ = _levels(t, eps, level_times)
+    return times, strains
+
+
+def level_time_source(t: ArrayLike, eps: ArrayLike, level_times: ArrayLike | None) -> str:
+    """Where the times of the :func:`strain_levels` come from: ``"coupling"`` (every level's
+    coupling time is known), ``"first_row"`` (none is: the lagged fallback) or ``"mixed"``."""
+    known = _levels(t, eps, level_times)[2]
+    if known.all():
+        return "coupling"
+    return "first_row" if not known.any() else "mixed"
+
+
+def _levels(
+    t: ArrayLike, eps: ArrayLike, level_times: ArrayLike | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """The :func:`strain_levels` and whether each one's coupling time was known."""
+    ta = np.asarray(t, dtype=float).ravel()
+    ea = np.asarray(eps, dtype=float).ravel()
+    if level_times is None:
+        la = np.full(ta.shape, np.nan)
+    else:
+        la = np.asarray(level_times, dtype=float).ravel()
+        if la.shape != ta.shape:
+            raise ValueError(f"level_times must have the length of t, got {la.size} and {ta.size}")
+    known_rows = ~np.isnan(la)
+    la = np.where(known_rows, la, ta)
+    if not np.all(np.isfinite(la)) or np.any(la < 0.0):
+        raise ValueError("level_times must be finite and >= 0 (NaN where unknown)")
+    if np.any(la > ta * (1.0 + 1e-12)):
+        worst = int(np.argmax(la - ta))
+        raise ValueError(
+            f"level_times must not be later than their row: row {worst} at t = {ta[worst]:.6g} s "
+            f"has level time {la[worst]:.6g} s"
+        )
+    _, strains = _history(ta, ea)  # checks t and ε
+    keep = (ta > 0.0) & (ea > 0.0)
+    times, known = la[keep], known_rows[keep]
+    new = np.ones(strains.size, dtype=bool)
+    new[1:] = strains[1:] != strains[:-1]
+    times, strains, known = times[new], strains[new], known[new]
+    set_later = times > 0.0
+    return times[set_later], strains[set_later], known[set_later]
 
 
 def fit_spiers_windows(
-    t: ArrayLike, eps: ArrayLike, late_fraction: float = 1.0 / 3.0
+    t: ArrayLike,
+    eps: ArrayLike,
+    late_fraction: float = 1.0 / 3.0,
+    level_times: ArrayLike | None = None,
 ) -> dict[str, SpiersFit | None]:
     """:func:`fit_spiers` over :data:`SPIERS_WINDOWS` of the :func:`strain_levels`; None where
     a window holds fewer than :data:`MIN_POINTS` levels or its strain does not grow as a power
     of time.
 
     ``"whole"``: every level; ``"eps_le_0.05"``, ``"eps_le_0.1"``: the levels with ε ≤ 0.05,
-    0.1; ``"late"``: t ≥ (1 - ``late_fraction``) t_end.
+    0.1; ``"late"``: t ≥ (1 - ``late_fraction``) t_end, t_end the last level's time.
+    ``level_times``: as in :func:`strain_levels`.
     """
     if not 0.0 < late_fraction <= 1.0:
         raise ValueError(f"late_fraction must be in (0, 1], got {late_fraction}")
-    ta, ea = strain_levels(t, eps)
+    ta, ea = strain_levels(t, eps, level_times)
     masks = {
         "whole": np.ones(ta.size, dtype=bool),
         "eps_le_0.05": ea <= 0.05,
         "eps_le_0.1": ea <= 0.1,
-        "late": ta >= (1.0 - late_fraction) * (ta.max() if ta.size else 0.0),
+        "late": ta >= (1.0 - late_fraction) * (ta.max() if ta.size else 0.0) * EDGE,
     }
     fits: dict[str, SpiersFit | None] = {}
     for name, mask in masks.items():
@@ -342,13 +403,16 @@ def local_exponents(
 
 
 def late_local_exponent(
-    t: ArrayLike, eps: ArrayLike, late_fraction: float = 1.0 / 3.0
+    t: ArrayLike,
+    eps: ArrayLike,
+    late_fraction: float = 1.0 / 3.0,
+    level_times: ArrayLike | None = None,
 ) -> tuple[float, str]:
     """Median of the local exponent ``n_loc = 1/(d ln ε / d ln t) - 1`` over the late window.
 
     Computed on the :func:`strain_levels` (one point per coupling that moved the grain) with
     :func:`local_exponents`; the late window is t ≥ (1 - ``late_fraction``) t_end, t_end the
-    last level's time.
+    last level's time; ``level_times`` as in :func:`strain_levels`.
 
     Returns
     -------
@@ -357,11 +421,11 @@ def late_local_exponent(
     """
     if not 0.0 < late_fraction <= 1.0:
         raise ValueError(f"late_fraction must be in (0, 1], got {late_fraction}")
-    ta, ea = strain_levels(t, eps)
+    ta, ea = strain_levels(t, eps, level_times)
     if ta.size < 3:
         return math.nan, f"the run has {ta.size} strain level(s), fewer than 3"
     t_loc, _, n_loc = local_exponents(ta, ea)
-    late = (t_loc >= (1.0 - late_fraction) * t_loc.max()) & np.isfinite(n_loc)
+    late = (t_loc >= (1.0 - late_fraction) * t_loc.max() * EDGE) & np.isfinite(n_loc)
     if late.sum() < MIN_POINTS:
         return math.nan, (
             f"the last {late_fraction:.3g} of the run holds {int(late.sum())} strain level(s) "
@@ -374,7 +438,9 @@ SUMMARY_MIN_LEVELS = 5
 """Fewest strain levels :func:`spiers_summary` fits."""
 
 
-def spiers_summary(t: ArrayLike, eps: ArrayLike, initial_strain: float) -> dict[str, Any]:
+def spiers_summary(
+    t: ArrayLike, eps: ArrayLike, initial_strain: float, level_times: ArrayLike | None = None
+) -> dict[str, Any]:
     """The Spiers fits of one strain history as flat summary keys, on its :func:`strain_levels`.
 
     ``spiers_n``, ``_k_per_s``, ``_r``, ``_n_ci95``: :func:`fit_spiers` over the whole run (the
@@ -383,7 +449,9 @@ def spiers_summary(t: ArrayLike, eps: ArrayLike, initial_strain: float) -> dict[
     ``spiers_offset_*``: :func:`fit_spiers_offset` with ε₀ = ``initial_strain``,
     ``spiers_offset_free_*`` with ε₀ fitted (left out if the fit fails); ``local_n_late``,
     ``local_n_late_reason``: :func:`late_local_exponent`; ``strain_levels``: the number of
-    levels. Fewer than :data:`SUMMARY_MIN_LEVELS` levels: only ``strain_levels``,
+    levels; ``level_times``: ``"coupling"`` when every level has its coupling's time,
+    ``"first_row"`` when none has (the lagged fallback of :func:`strain_levels`),
+    ``"mixed"`` otherwise. Fewer than :data:`SUMMARY_MIN_LEVELS` levels: only ``strain_levels``,
     ``local_n_late`` = NaN and its reason.
 
     Parameters
@@ -391,9 +459,14 @@ def spiers_summary(t: ArrayLike, eps: ArrayLike, initial_strain: float) -> dict[
     t : times [s]
     eps : strain ε (dimensionless)
     initial_strain : ε₀ of the finite initial contact, e.g. d₀ / 2R
+    level_times : time [s] at which each row's strain was set (``coupling_time_s``); None or
+        NaN where unknown (:func:`strain_levels`)
     """
-    ta, ea = strain_levels(t, eps)
-    out: dict[str, Any] = {"strain_levels": int(ta.size)}
+    ta, ea = strain_levels(t, eps, level_times)
+    out: dict[str, Any] = {
+        "strain_levels": int(ta.size),
+        "level_times": level_time_source(t, eps, level_times),
+    }
     if ta.size < SUMMARY_MIN_LEVELS:
         out["local_n_late"] = math.nan
         out["local_n_late_reason"] = (

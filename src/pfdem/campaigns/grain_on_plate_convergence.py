@@ -11,6 +11,11 @@ the mesh, 0.03 for the coupling interval).
         [--a-where KEY=VALUE] [--b-where KEY=VALUE]
     python -m pfdem.campaigns.grain_on_plate_convergence A [--until-days D]   # A's table only
 
+Each strain level is timed by its coupling (``coupling_time_s`` in ``series.csv``); run
+folders written before that column fall back to the level's first row, which lags the
+coupling by up to one row interval (``level times: first_row`` in the output);
+``--row-times`` forces that fallback, to see how far the lag moves the fits.
+
 ``--a-where`` / ``--b-where`` keep only the cases of A / B whose run config has KEY (dotted,
 e.g. ``grain_on_plate.coupling_interval_s``) equal to VALUE, so one folder can hold both
 settings. Prints one markdown table (A alone: A's cases refitted over the window); exit 0
@@ -89,15 +94,26 @@ def case_runs(folder: Path, where: Sequence[tuple[str, str]] = ()) -> list[Any]:
     return [c for c, cfg in zip(cases, configs, strict=True) if _matches(cfg, where)]
 
 
-def refit(case: Any, until_s: float) -> Refit:
-    """Refit one case (:class:`pfdem.plots.grain_on_plate_campaign.CaseRun`) over t ≤ until_s."""
+def refit(case: Any, until_s: float, row_times: bool = False) -> Refit:
+    """Refit one case (:class:`pfdem.plots.grain_on_plate_campaign.CaseRun`) over t ≤ until_s.
+
+    The strain levels take their coupling's time (``coupling_time_s`` of ``series.csv``); a
+    run folder without that column, or ``row_times``, gives each level its first row's time
+    (:func:`pfdem.analysis.spiers.strain_levels`).
+    """
     t, eps = case.series["time_s"], case.series["strain"]
     keep = t <= until_s * (1.0 + 1e-9)
+    level_times = None if row_times else case.series.get("coupling_time_s")
     eps0 = float(case.summary.get("spiers_offset_eps0", 0.0))
     return Refit(
         key=(f"{case.ratio:.6g}", case.group),
         ratio=case.ratio,
-        fits=spiers_summary(t[keep], eps[keep], initial_strain=eps0),
+        fits=spiers_summary(
+            t[keep],
+            eps[keep],
+            initial_strain=eps0,
+            level_times=None if level_times is None else level_times[keep],
+        ),
         final_strain=float(eps[keep][-1]),
         mass_error=float(case.summary.get("mass_balance_relative_error", math.nan)),
     )
@@ -107,15 +123,20 @@ def _fmt(value: Any) -> str:
     return "–" if value is None or not np.isfinite(value) else f"{value:.4f}"
 
 
+def _sources(refits: Sequence[Refit]) -> str:
+    """The level-time sources of ``refits`` (``spiers_summary``'s ``level_times``)."""
+    return "/".join(sorted({str(r.fits.get("level_times")) for r in refits}))
+
+
 def compare(
-    a: list[Any], b: list[Any], until_s: float | None, tolerance: float
+    a: list[Any], b: list[Any], until_s: float | None, tolerance: float, row_times: bool = False
 ) -> tuple[list[str], bool]:
     """Markdown lines comparing the matched cases of ``a`` and ``b``, and whether every
     |Δn| (whole run) ≤ ``tolerance``. Raises ValueError when no case is in common."""
     ends = [float(c.series["time_s"][-1]) for c in (*a, *b)]
     window = min(ends) if until_s is None else until_s
-    fits_a = {r.key: r for r in (refit(c, window) for c in a)}
-    fits_b = {r.key: r for r in (refit(c, window) for c in b)}
+    fits_a = {r.key: r for r in (refit(c, window, row_times) for c in a)}
+    fits_b = {r.key: r for r in (refit(c, window, row_times) for c in b)}
     common = sorted(set(fits_a) & set(fits_b), key=lambda k: (k[1], float(k[0])))
     if not common:
         raise ValueError(
@@ -124,7 +145,8 @@ def compare(
         )
     head = " | ".join(f"{label} A → B" for _, label in QUANTITIES)
     lines = [
-        f"window: t ≤ {window / DAY:.4g} days; tolerance |Δn whole| ≤ {tolerance:g}",
+        f"window: t ≤ {window / DAY:.4g} days; tolerance |Δn whole| ≤ {tolerance:g}; level "
+        f"times A: {_sources(list(fits_a.values()))}, B: {_sources(list(fits_b.values()))}",
         "",
         f"| k_prec/k_diss | group | {head} | Δn whole | r (B) | ε end A → B | mass error B | ok |",
         "|---|---|" + "---|" * len(QUANTITIES) + "---|---|---|---|---|",
@@ -145,14 +167,14 @@ def compare(
     return lines, all_ok
 
 
-def table(cases: list[Any], until_s: float | None) -> list[str]:
+def table(cases: list[Any], until_s: float | None, row_times: bool = False) -> list[str]:
     """Markdown lines of the cases refitted over t ≤ ``until_s`` (default: the shortest run),
     one row per group and k_prec/k_diss."""
     window = min(float(c.series["time_s"][-1]) for c in cases) if until_s is None else until_s
-    refits = sorted((refit(c, window) for c in cases), key=lambda r: (r.key[1], r.ratio))
+    refits = sorted((refit(c, window, row_times) for c in cases), key=lambda r: (r.key[1], r.ratio))
     head = " | ".join(label for _, label in QUANTITIES)
     lines = [
-        f"window: t ≤ {window / DAY:.4g} days",
+        f"window: t ≤ {window / DAY:.4g} days; level times: {_sources(refits)}",
         "",
         f"| k_prec/k_diss | group | {head} | r | ε end | mass error |",
         "|---|---|" + "---|" * len(QUANTITIES) + "---|---|---|",
@@ -187,6 +209,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--tolerance", type=float, default=0.05, help="bound on |Δn whole|")
     parser.add_argument("--a-where", action="append", metavar="KEY=VALUE")
     parser.add_argument("--b-where", action="append", metavar="KEY=VALUE")
+    parser.add_argument(
+        "--row-times",
+        action="store_true",
+        help="time each strain level by its first series row (lagging its coupling by up to "
+        "one row interval, as run folders without coupling_time_s are), to compare",
+    )
     args = parser.parse_args(argv)
     try:
         if args.until_days is not None and not args.until_days > 0:
@@ -200,9 +228,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not cases:
                 raise ValueError(f"{name}: no completed grain-on-plate case matches")
         if args.b is None:
-            lines, ok = table(a, until), True
+            lines, ok = table(a, until, args.row_times), True
         else:
-            lines, ok = compare(a, b, until, args.tolerance)
+            lines, ok = compare(a, b, until, args.tolerance, args.row_times)
     except (OSError, ValueError) as exc:
         print(f"grain_on_plate_convergence: {exc}", file=sys.stderr)
         return 2

@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import json
+import math
 import platform
 import subprocess
 from collections.abc import Mapping, Sequence
@@ -169,13 +170,15 @@ class RunFolder:
     def write_series(self, rows: Sequence[Mapping[str, float]]) -> None:
         if not rows:
             return
-        columns = list(rows[0])
+        # every column of any row, in order of appearance; a row without one (recorded by an
+        # earlier version, before a resume) gets NaN there
+        columns = list(dict.fromkeys(k for row in rows for k in row))
 
         def writer(fh: IO[str]) -> None:
             out = csv.DictWriter(fh, fieldnames=columns)
             out.writeheader()
             for row in rows:
-                out.writerow({k: repr(float(v)) for k, v in row.items()})
+                out.writerow({k: repr(float(row.get(k, math.nan))) for k in columns})
 
         write_with(self.path / SERIES_FILE, writer)
 

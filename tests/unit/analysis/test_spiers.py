@@ -142,3 +142,74 @@ def test_a_strain_that_does_not_grow_is_no_spiers_fit_and_no_crash():
     summary = spiers_summary(t, eps, initial_strain=1e-3)
     assert "does not grow" in summary["spiers_error"]
     assert math.isnan(summary["local_n_late"])
+
+
+def coupled_run(n: float, days: float = 30.0) -> dict[str, np.ndarray]:
+    """Rows of a PF-DEM-like run: steps of 738.25 s, a coupling at the first step at or past
+    the previous one + 0.1 day (so the couplings drift against the rows, as in a run), a row
+    at the first step past each 0.15 day; the strain set at each coupling follows
+    ε = ((n+1) k t)^{1/(n+1)} exactly, and a row carries the latest coupling's ε and time."""
+    dt, interval, row_every = 738.25, 8640.0, 12960.0
+    steps = np.arange(0, int(days * DAY / dt) + 1) * dt
+    couplings = [0.0]
+    for t in steps:
+        if t >= couplings[-1] + interval:
+            couplings.append(float(t))
+    t_c = np.array(couplings)
+    rows = [0.0]
+    for t in steps[1:]:
+        if t >= rows[-1] // row_every * row_every + row_every:
+            rows.append(float(t))
+    t_r = np.array(rows)
+    latest = np.searchsorted(t_c, t_r, side="left") - 1  # a coupling at t_r is after the row
+    latest[0] = 0
+    k = 2e-9
+    eps_c = np.power((n + 1.0) * k * t_c, 1.0 / (n + 1.0))
+    return {"time_s": t_r, "strain": eps_c[latest], "coupling_time_s": t_c[latest]}
+
+
+@pytest.mark.parametrize("n", [0.4, 1.0])
+def test_exact_level_times_recover_the_law_and_first_row_times_do_not(n):
+    run = coupled_run(n)
+    t, eps, t_c = run["time_s"], run["strain"], run["coupling_time_s"]
+    exact = spiers_summary(t, eps, initial_strain=0.0, level_times=t_c)
+    lagged = spiers_summary(t, eps, initial_strain=0.0)
+    assert exact["level_times"] == "coupling" and lagged["level_times"] == "first_row"
+    for key in ("spiers_n", "spiers_n_late", "spiers_n_eps_le_0.05", "local_n_late"):
+        assert exact[key] == pytest.approx(n, abs=1e-6), key
+    assert exact["spiers_r"] == pytest.approx(1.0, abs=1e-12)
+    # the first-row times lag their couplings by up to one row interval (here 0.15 day
+    # against couplings 0.1 day apart): n comes out 0.008-0.015 low, the local exponent of
+    # the last third 0.02-0.03 low
+    assert lagged["spiers_n"] < n - 0.005
+    assert lagged["local_n_late"] < n - 0.01
+    assert lagged["spiers_r"] < exact["spiers_r"]
+
+
+def test_unknown_level_times_fall_back_to_the_first_row():
+    run = coupled_run(0.5, days=5.0)
+    t, eps, t_c = run["time_s"], run["strain"], run["coupling_time_s"]
+    t_lag, e_lag = strain_levels(t, eps)
+    t_nan, e_nan = strain_levels(t, eps, np.full(t.size, np.nan))
+    np.testing.assert_array_equal(t_nan, t_lag)
+    np.testing.assert_array_equal(e_nan, e_lag)
+    # a run resumed from an old checkpoint: the early rows do not know their coupling
+    half = t_c.copy()
+    half[: t.size // 2] = np.nan
+    t_mix, _ = strain_levels(t, eps, half)
+    t_exact, _ = strain_levels(t, eps, t_c)
+    late = t_mix > t[t.size // 2]
+    np.testing.assert_array_equal(t_mix[late], t_exact[late])
+    assert spiers_summary(t, eps, 0.0, level_times=half)["level_times"] == "mixed"
+    assert np.all(t_exact <= t_lag) and np.any(t_exact < t_lag)
+
+
+def test_level_times_are_checked():
+    run = coupled_run(0.5, days=2.0)
+    t, eps = run["time_s"], run["strain"]
+    with pytest.raises(ValueError, match="not be later than their row"):
+        strain_levels(t, eps, t + 1.0)
+    with pytest.raises(ValueError, match="length of t"):
+        strain_levels(t, eps, t[:-1])
+    with pytest.raises(ValueError, match=">= 0"):
+        strain_levels(t, eps, -np.ones(t.size))

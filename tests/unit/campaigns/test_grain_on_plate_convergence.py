@@ -51,6 +51,24 @@ def test_bad_input_exits_2(tmp_path, capsys):
 
 def test_table_of_one_campaign_refits_over_the_window():
     lines = table([case(0.5, 0.30, 30.0, 200), case(16.0, 0.80, 30.0, 200)], 10 * DAY)
-    assert lines[0] == "window: t ≤ 10 days" and len(lines) == 6
+    assert lines[0] == "window: t ≤ 10 days; level times: first_row" and len(lines) == 6
     assert lines[4].startswith("| 0.5 | " + GROUP + " | 0.3000 ")
     assert lines[5].startswith("| 16 | " + GROUP + " | 0.8000 ")
+
+
+def test_levels_are_timed_by_their_coupling_unless_row_times():
+    # couplings every 0.1 day, rows every 0.15 day: each row carries the latest coupling's
+    # strain and time (series.csv's coupling_time_s)
+    t_c = np.arange(0, 301) * 0.1 * DAY
+    t_r = np.arange(0, 201) * 0.15 * DAY
+    latest = np.searchsorted(t_c, t_r, side="left") - 1
+    latest[0] = 0
+    eps_c = np.power(1.5 * 1e-9 * t_c, 1.0 / 1.5)  # n = 0.5
+    series = {"time_s": t_r, "strain": eps_c[latest], "coupling_time_s": t_c[latest]}
+    run = CaseRun(0.5, GROUP, series, {"spiers_offset_eps0": 0.045}, None)  # type: ignore[arg-type]
+    exact = table([run], None)
+    assert exact[0].endswith("level times: coupling")
+    assert exact[4].startswith("| 0.5 | " + GROUP + " | 0.5000 | 0.5000 | 0.5000 ")
+    lagged = table([run], None, row_times=True)
+    assert lagged[0].endswith("level times: first_row")
+    assert not lagged[4].startswith("| 0.5 | " + GROUP + " | 0.5000 ")

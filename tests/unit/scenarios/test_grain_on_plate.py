@@ -13,6 +13,7 @@ import pfdem
 from conftest import crash_and_resume
 from pfdem.config import ConfigError, load_config
 from pfdem.driver.preflight import check_config
+from pfdem.io.run_folder import RunFolder
 from pfdem.scenarios.grain_on_plate.scenario import GrainOnPlate, penetration_for_overlap
 
 SHORT = [
@@ -208,7 +209,16 @@ def test_run_stops_at_the_stop_strain(examples_dir, tmp_path):
 
 
 def test_summary_reports_every_spiers_window(examples_dir, tmp_path):
-    s = pfdem.run(examples_dir / "grain_on_plate.toml", tmp_path / "w", SHORT).summary
+    result = pfdem.run(examples_dir / "grain_on_plate.toml", tmp_path / "w", SHORT)
+    s = result.summary
+    # each strain level is timed by the coupling that set it: after the row before it (the
+    # strain changed in between), before its own row, couplings ≥ one interval apart
+    series = RunFolder(result.out_dir).read_series()
+    t, eps, t_c = series["time_s"], series["strain"], series["coupling_time_s"]
+    assert s["level_times"] == "coupling" and np.all(t_c <= t)
+    new = np.flatnonzero(np.diff(eps) != 0.0) + 1
+    assert new.size >= 5 and np.all(t_c[new] >= t[new - 1]) and np.all(t_c[new] < t[new])
+    assert np.all(np.diff(np.unique(t_c)) >= 8640.0 * (1 - 1e-12))
     for key in ("spiers_n_whole", "spiers_n_eps_le_0.05", "spiers_n_late", "spiers_offset_n"):
         assert math.isfinite(s[key]), key
     lo, hi = s["spiers_n_ci95"]
@@ -217,3 +227,15 @@ def test_summary_reports_every_spiers_window(examples_dir, tmp_path):
         penetration_for_overlap(100e-6, 0.016) / 200e-6, rel=1e-12
     )
     assert s["max_coupling_mass_error"] < 1e-12
+
+
+def test_checkpoint_without_coupling_time_gives_the_scheduled_one(examples_dir):
+    """A checkpoint written before coupling_time_s was kept: the latest coupling was one
+    coupling interval before the next one scheduled."""
+    scenario = GrainOnPlate(load_config(examples_dir / "grain_on_plate.toml", SHORT))
+    scenario.measure()  # couples at t = 0
+    state = scenario.state_dict()
+    del state["grain_on_plate.coupling_time_s"]
+    state["grain_on_plate.next_coupling"] = scenario.scaling.time_to_internal(3.5 * 8640.0)
+    scenario.load_state_dict(state)
+    assert scenario.coupling_time_s == pytest.approx(2.5 * 8640.0, rel=1e-12)

@@ -129,6 +129,7 @@ class GrainOnPlate(Scenario):
         self.remap_mass = 0.0
         self.next_coupling = 0.0
         self.couplings = 0
+        self.coupling_time_s = 0.0
         self.contact: dict[str, float] = {}
         self.dem_status = ""
         self.stranded_fraction = 0.0
@@ -247,6 +248,7 @@ class GrainOnPlate(Scenario):
             self.initial_settlement_m = -dy
         else:
             self.displacement_m -= dy
+        self.coupling_time_s = self.time_s
         zone = contact_zone(model.eta[0], self.plate_mask, s.contact_criterion)
         if self.axisymmetric:  # the diameter 2a of the zone mirrored about the axis
             width_m = contact_width_interpolated(
@@ -341,6 +343,7 @@ class GrainOnPlate(Scenario):
             area *= 2.0
         return {
             "time_s": self.time_s,
+            "coupling_time_s": self.coupling_time_s,
             "displacement_m": self.displacement_m,
             "strain": self.displacement_m / (2 * self.s.grain_radius_m),
             "pressure_pa": self.contact["pressure_pa"],
@@ -364,12 +367,15 @@ class GrainOnPlate(Scenario):
         indentation d₀ and ``spiers_offset_free_n`` with ε₀ fitted; ``local_n_late`` the median
         of the local exponent 1/(d ln ε/d ln t) - 1 over the last third (NaN, with
         ``local_n_late_reason``, when it holds too few couplings). All on the strain levels,
-        one per coupling (:func:`pfdem.analysis.spiers.spiers_summary`).
+        one per coupling, each at its coupling's time (the series' ``coupling_time_s``;
+        :func:`pfdem.analysis.spiers.spiers_summary`).
         """
         from pfdem.analysis.spiers import spiers_summary
 
         t = np.array([r["time_s"] for r in series])
         eps = np.array([r["strain"] for r in series])
+        # NaN for rows of a run resumed from a checkpoint written before the column
+        level_times = np.array([r.get("coupling_time_s", np.nan) for r in series])
         out: dict[str, Any] = {
             "final_strain": float(eps[-1]),
             "final_solid_activity": series[-1]["solid_activity"],
@@ -386,7 +392,7 @@ class GrainOnPlate(Scenario):
             "max_stranded_fraction": max(r["stranded_fraction"] for r in series),
         }
         eps0 = self.initial_depth_m(self.s) / (2 * self.s.grain_radius_m)
-        fits = spiers_summary(t, eps, initial_strain=eps0)
+        fits = spiers_summary(t, eps, initial_strain=eps0, level_times=level_times)
         for key in ("spiers_offset_error", "spiers_offset_free_error"):
             if key in fits:
                 log.warning("%s fit failed: %s", key.removesuffix("_error"), fits[key])
@@ -410,6 +416,7 @@ class GrainOnPlate(Scenario):
         "remap_mass",
         "next_coupling",
         "couplings",
+        "coupling_time_s",
         "stranded_fraction",
         "coupling_mass_error",
     )
@@ -420,5 +427,14 @@ class GrainOnPlate(Scenario):
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        key = f"{self.name}.coupling_time_s"
+        if key not in state:
+            # a checkpoint written before coupling_time_s was kept: the latest coupling was
+            # at next_coupling - coupling_interval_s (before_step schedules it so)
+            interval = self.scaling.time_to_internal(self.s.coupling_interval_s)
+            last = self.scaling.time_to_si(
+                max(float(state[f"{self.name}.next_coupling"]) - interval, 0.0)
+            )
+            state = {**state, key: last}
         super().load_state_dict(state)
         self.contact = {k: float(v) for k, v in state["grain_on_plate.contact"].items()}
