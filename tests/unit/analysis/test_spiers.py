@@ -213,3 +213,18 @@ def test_level_times_are_checked():
         strain_levels(t, eps, t[:-1])
     with pytest.raises(ValueError, match=">= 0"):
         strain_levels(t, eps, -np.ones(t.size))
+
+
+@pytest.mark.parametrize(("n_true", "n_apparent"), [(0.5, 0.192), (1.5, 0.650)])
+def test_a_finite_initial_contact_lowers_the_whole_run_exponent(n_true, n_apparent):
+    """The 2D bracket's ends (n = 0.5 dissolution-limited, 1.5 diffusion-limited) for a
+    contact that starts at ε₀ = d₀/2R = 0.045 (the grain-on-plate runs) and grows to ε = 0.11
+    in 30 days, fitted like a run: the pure Spiers law gives n = 0.19 and 0.65, below the
+    bracket, with r > 0.999; the finite-contact law gives n back (docs/grain_on_plate.md)."""
+    t = np.arange(1, 301) * 0.1 * DAY
+    eps0, m = 0.045, n_true + 1.0
+    k = ((0.11 + eps0) ** m - eps0**m) / (m * t[-1])
+    summary = spiers_summary(t, offset_history(n_true, k, eps0, t), initial_strain=eps0)
+    assert summary["spiers_n"] == pytest.approx(n_apparent, abs=0.005)
+    assert summary["spiers_r"] > 0.999
+    assert summary["spiers_offset_n"] == pytest.approx(n_true, abs=1e-3)
