@@ -41,6 +41,7 @@ from pfdem.analysis.spiers import spiers_summary
 DAY = 86400.0
 QUANTITIES = (
     ("spiers_n", "n whole"),
+    ("spiers_n_eps_le_0.05", "n ε ≤ 0.05"),
     ("spiers_n_late", "n last third"),
     ("local_n_late", "local n, last third"),
     ("spiers_offset_n", "n finite contact"),
@@ -176,14 +177,14 @@ def table(cases: list[Any], until_s: float | None, row_times: bool = False) -> l
     lines = [
         f"window: t ≤ {window / DAY:.4g} days; level times: {_sources(refits)}",
         "",
-        f"| k_prec/k_diss | group | {head} | r | ε end | mass error |",
-        "|---|---|" + "---|" * len(QUANTITIES) + "---|---|---|",
+        f"| k_prec/k_diss | group | {head} | r | r last third | ε end | mass error |",
+        "|---|---|" + "---|" * len(QUANTITIES) + "---|---|---|---|",
     ]
     for r in refits:
         cells = " | ".join(_fmt(r.fits.get(q)) for q, _ in QUANTITIES)
         lines.append(
             f"| {r.ratio:g} | {r.key[1]} | {cells} | {_fmt(r.fits.get('spiers_r'))} | "
-            f"{r.final_strain:.5f} | {r.mass_error:.2g} |"
+            f"{_fmt(r.fits.get('spiers_r_late'))} | {r.final_strain:.5f} | {r.mass_error:.2g} |"
         )
     return lines
 
