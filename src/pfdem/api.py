@@ -27,6 +27,7 @@ def run(
     force: bool = False,
     command: str | None = None,
     progress: bool | None = None,
+    figures_in_child: bool = False,
 ) -> RunResult:
     """Run a scenario and write its run folder.
 
@@ -40,6 +41,9 @@ def run(
         is set up); without it an occupied folder raises :class:`~pfdem.io.lock.RunFolderError`
     command : command line recorded in ``meta.json``
     progress : force the progress bar on/off (default: ``output.progress``)
+    figures_in_child : draw the figures in a child interpreter started with the run, so
+        that its matplotlib import overlaps the stepping (what ``pfdem run`` does; the
+        figures are the same, :mod:`pfdem.plots.figure_process`)
 
     Examples
     --------
@@ -49,17 +53,29 @@ def run(
     from pfdem.driver.runner import run_scenario
 
     cfg = load_config(config, overrides)
-    return run_scenario(cfg, out, force=force, command=command, progress=progress)
+    return run_scenario(
+        cfg,
+        out,
+        force=force,
+        command=command,
+        progress=progress,
+        figures_in_child=figures_in_child,
+    )
 
 
 def resume(
-    out: str | Path, overrides: Overrides = (), *, progress: bool | None = None
+    out: str | Path,
+    overrides: Overrides = (),
+    *,
+    progress: bool | None = None,
+    figures_in_child: bool = False,
 ) -> RunResult:
     """Continue an interrupted run from its last checkpoint.
 
     ``overrides`` may change only keys declared safe mid-run (the end time, output
     intervals; see docs/config.md); each change is recorded in ``meta.json``.
+    ``figures_in_child`` as in :func:`run`.
     """
     from pfdem.driver.runner import resume_run
 
-    return resume_run(Path(out), overrides, progress=progress)
+    return resume_run(Path(out), overrides, progress=progress, figures_in_child=figures_in_child)

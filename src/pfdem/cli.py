@@ -80,7 +80,7 @@ def _run_main(args: argparse.Namespace) -> int:
                 "--resume DIR takes the run folder only (no CONFIG, --out or --force; "
                 "--set only for keys safe mid-run)"
             )
-        result = resume(args.resume, args.overrides, progress=progress)
+        result = resume(args.resume, args.overrides, progress=progress, figures_in_child=True)
     else:
         if args.config is None:
             raise ConfigError("pfdem run needs a CONFIG.toml (or --resume DIR)")
@@ -92,6 +92,7 @@ def _run_main(args: argparse.Namespace) -> int:
             force=args.force,
             command=command,
             progress=progress,
+            figures_in_child=True,
         )
     status = result.summary.get("status")
     print(f"{status}: {result.out_dir}")

@@ -9,12 +9,13 @@ validated, arrays allocated). A resume checks config.toml against the checkpoint
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import logging
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pfdem.config import Config, ConfigError, load_config
 from pfdem.driver.preflight import check_config, check_steps
@@ -29,6 +30,9 @@ from pfdem.io.lock import RunFolderError, RunFolderLock
 from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
+
+if TYPE_CHECKING:
+    from pfdem.plots.figure_process import FigureProcess
 
 log = logging.getLogger(__name__)
 
@@ -82,7 +86,23 @@ def _simulation(
     )
 
 
-def _finish(config: Config, scenario: Scenario, sim: Simulation, folder: RunFolder) -> RunResult:
+def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | None:
+    """The child that will draw the figures, started now so that its imports overlap the
+    run (:mod:`pfdem.plots.figure_process`); None to draw them in this process."""
+    if not (figures_in_child and config.output.figures):
+        return None
+    from pfdem.plots.figure_process import FigureProcess
+
+    return FigureProcess(config.run.scenario)
+
+
+def _finish(
+    config: Config,
+    scenario: Scenario,
+    sim: Simulation,
+    folder: RunFolder,
+    figures: FigureProcess | None,
+) -> RunResult:
     summary: dict[str, Any] = {
         "status": "completed" if sim.stop_reason != "max_steps reached" else "max_steps_reached",
         "stop_reason": sim.stop_reason,
@@ -95,10 +115,13 @@ def _finish(config: Config, scenario: Scenario, sim: Simulation, folder: RunFold
     folder.write_summary(summary)
     folder.update_meta(status=summary["status"], finished=now_iso())
     if config.output.figures:
-        from pfdem.plots.run_figures import draw_finished_run
-
         t0 = time.perf_counter()
-        draw_finished_run(folder.path, sim.run_record(summary))
+        if figures is not None:
+            figures.draw(folder.path, sim.run_record(summary))
+        else:
+            from pfdem.plots.run_figures import draw_finished_run
+
+            draw_finished_run(folder.path, sim.run_record(summary))
         folder.update_meta(figures_wall_time_s=time.perf_counter() - t0)
     return RunResult(folder.path, summary)
 
@@ -126,7 +149,12 @@ def _record_failure(
 
 
 def _run(
-    config: Config, scenario: Scenario, sim: Simulation, folder: RunFolder, fresh: bool
+    config: Config,
+    scenario: Scenario,
+    sim: Simulation,
+    folder: RunFolder,
+    fresh: bool,
+    figures: FigureProcess | None,
 ) -> RunResult:
     try:
         sim.run(fresh=fresh)
@@ -136,7 +164,7 @@ def _run(
         except OSError:
             log.exception("could not record the failure in %s", folder.path)
         raise
-    return _finish(config, scenario, sim, folder)
+    return _finish(config, scenario, sim, folder, figures)
 
 
 def _start_fresh(
@@ -145,13 +173,14 @@ def _start_fresh(
     scenario: Scenario,
     meta: dict[str, Any],
     progress: bool | None,
+    figures: FigureProcess | None,
 ) -> RunResult:
     folder.remove_run()
     folder.create()
     folder.write_config(config.to_toml())
     folder.write_meta(meta)
     sim = _simulation(config, scenario, folder, progress)
-    return _run(config, scenario, sim, folder, fresh=True)
+    return _run(config, scenario, sim, folder, fresh=True, figures=figures)
 
 
 def run_scenario(
@@ -161,18 +190,23 @@ def run_scenario(
     force: bool = False,
     command: str | None = None,
     progress: bool | None = None,
+    figures_in_child: bool = False,
 ) -> RunResult:
     """Run ``config`` into the folder ``out``.
 
     A folder holding another run is refused (:class:`RunFolderOccupiedError`) unless
     ``force``; with ``force`` its run files are replaced once the new scenario is built.
-    Files in it that are not part of a run are left alone.
+    Files in it that are not part of a run are left alone. ``figures_in_child``: draw the
+    figures in a child interpreter started before the scenario is built
+    (:mod:`pfdem.plots.figure_process`; what ``pfdem run`` does), so that its imports
+    overlap the run; the figures are the same.
     """
     path = Path(out) if out is not None else default_out_dir(config)
     created = not path.exists()
     folder = RunFolder(path)
     lock = RunFolderLock(path)
     lock.acquire()
+    figures: FigureProcess | None = None
     try:
         try:
             existing = folder.run_entries()
@@ -184,6 +218,7 @@ def run_scenario(
                 )
             folder.remove_orphan_tmp_files()
             warnings = check_config(config)
+            figures = _figure_process(config, figures_in_child)
             t0 = time.perf_counter()
             scenario = build_scenario(config)
             log.info("built %s in %.2f s", config.run.scenario, time.perf_counter() - t0)
@@ -197,8 +232,10 @@ def run_scenario(
         meta["config_digest"] = config.digest()
         if warnings:
             meta["warnings"] = warnings
-        return _start_fresh(config, folder, scenario, meta, progress)
+        return _start_fresh(config, folder, scenario, meta, progress, figures)
     finally:
+        if figures is not None:
+            figures.close()
         lock.release()
 
 
@@ -216,18 +253,20 @@ def resume_run(
     overrides: Iterable[str] | Mapping[str, Any] = (),
     *,
     progress: bool | None = None,
+    figures_in_child: bool = False,
 ) -> RunResult:
     """Continue the run in ``out`` from its last checkpoint (same result as uninterrupted).
 
     config.toml must match the checkpoint's configuration except in resume-safe keys;
     ``overrides`` may change resume-safe keys only; meta.json records every change. A run
-    killed before its first checkpoint restarts from config.toml.
+    killed before its first checkpoint restarts from config.toml. ``figures_in_child`` as
+    in :func:`run_scenario`.
     """
     path = Path(out)
     if not path.is_dir():
         raise RunFolderError(f"{path} does not exist or is not a folder: nothing to resume")
     folder = RunFolder(path)
-    with RunFolderLock(path):
+    with RunFolderLock(path), contextlib.ExitStack() as stack:
         if not (path / CONFIG_FILE).is_file():
             raise RunFolderError(f"{path} has no {CONFIG_FILE}: not a run folder to resume")
         folder.remove_orphan_tmp_files()
@@ -236,6 +275,9 @@ def resume_run(
             config, changes = apply_resume_overrides(stored, overrides)
             log.warning("%s has no checkpoint yet: restarting it from %s", path, CONFIG_FILE)
             check_config(config)
+            figures = _figure_process(config, figures_in_child)
+            if figures is not None:
+                stack.enter_context(figures)
             scenario = build_scenario(config)
             check_steps(config, scenario)
             meta = _previous_meta(folder)
@@ -243,7 +285,7 @@ def resume_run(
             meta.pop("finished", None)
             meta.pop("error", None)
             _log_changes(meta, changes, 0.0, "--resume --set")
-            return _start_fresh(config, folder, scenario, meta, progress)
+            return _start_fresh(config, folder, scenario, meta, progress, figures)
         try:
             state = folder.read_checkpoint()
         except (OSError, ValueError, KeyError) as exc:
@@ -258,6 +300,9 @@ def resume_run(
         edited = check_against_checkpoint(stored, record)
         config, changes = apply_resume_overrides(stored, overrides)
         check_config(config)
+        figures = _figure_process(config, figures_in_child)
+        if figures is not None:
+            stack.enter_context(figures)
         scenario = build_scenario(config)
         sim = _simulation(config, scenario, folder, progress)
         sim.load_state_dict(state)
@@ -285,7 +330,7 @@ def resume_run(
         meta.pop("error", None)
         folder.write_meta(meta)
         log.info("resuming %s at t = %.6g s", path, scenario.time_s)
-        return _run(config, scenario, sim, folder, fresh=False)
+        return _run(config, scenario, sim, folder, fresh=False, figures=figures)
 
 
 def _previous_meta(folder: RunFolder) -> dict[str, Any]:

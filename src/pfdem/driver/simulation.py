@@ -300,7 +300,7 @@ class Simulation:
                     reason = early
                     break
                 try:
-                    dt = model.suggest_dt()
+                    dt = model.suggest_dt(self.scenario.step_bound())
                     if dt >= remaining * (1.0 - 1e-9):
                         dt = remaining
                     self.scenario.before_step(dt)

@@ -419,7 +419,7 @@ class PhaseFieldModel:
         reaction_limit = self.stability_safety / self.params.barrier_height
         return reaction_limit if self.dt_max is None else min(reaction_limit, self.dt_max)
 
-    def suggest_dt(self) -> float:
+    def suggest_dt(self, bound: float | None = None) -> float:
         """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits.
 
         ``"imex_rk2"``: no diffusion or exchange limit; the largest ladder step
@@ -427,9 +427,34 @@ class PhaseFieldModel:
         ``Δt max|∂η/∂t| ≤ max_eta_change``, the rate being that of the last step (before the
         first, the explicit rate of the state), and within the explicit reaction's own limit
         ``2 s / (2h + 6 max|e_d|)``.
+
+        ``bound``: the longest step (internal time) the caller's own time scales allow (a
+        scenario's :meth:`~pfdem.scenarios.base.Scenario.step_bound`); the step is then the
+        largest ladder step within ``max(bound, Δt_x)``, with ``Δt_x = 2 s / (ρκ + 2h +
+        6 max|e_d| + 1.5 β k)`` the explicit scheme's limit with the exchange term: a bound
+        never makes a step shorter than the explicit scheme's, so explicit runs are
+        unchanged by it and an implicit run never takes more steps than an explicit one.
         """
-        if self._helmholtz is not None:
-            return self._accuracy_dt()
+        dt = self._accuracy_dt() if self._helmholtz is not None else self._ladder_dt()
+        if bound is None or dt <= bound:
+            return dt
+        p = self.params
+        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
+        exchange = (
+            0.0 if self.prescribed_tilt is not None else 1.5 * p.beta * max(p.k_diss, p.k_prec)
+        )
+        explicit_limit = (
+            self.stability_safety
+            * 2.0
+            / (self._rho * p.kappa + 2.0 * p.barrier_height + 6.0 * tilt_max + exchange)
+        )
+        within = max(bound, explicit_limit)
+        if dt <= within:
+            return dt
+        rungs = math.floor(math.log(within / self.dt_ref, LADDER_RATIO) + 1e-12)
+        return self.dt_ref * LADDER_RATIO**rungs
+
+    def _ladder_dt(self) -> float:
         tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
         limit = (
             self.stability_safety

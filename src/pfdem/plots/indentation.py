@@ -24,11 +24,21 @@ from pfdem.plots.style import new_figure, save
 from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 
 DAY = 86400.0
+# fixed layouts (constrained layout measured every tick label at each save: half the cost)
+_LINE_MARGINS = {"left": 0.13, "right": 0.97, "bottom": 0.13, "top": 0.91}
+_MAP_MARGINS = {
+    "left": 0.06,
+    "right": 0.98,
+    "bottom": 0.09,
+    "top": 0.89,
+    "wspace": 0.18,
+    "hspace": 0.45,
+}
 
 
 def _displacement(record: RunRecord, out: Path) -> Path:
     series, summary = record.series, record.summary
-    fig, axes = new_figure()
+    fig, axes = new_figure(margins=_LINE_MARGINS)
     ax = axes[0][0]
     t = series["time_s"] / DAY
     ax.plot(t, series["displacement_m"] * 1e6, "-", lw=1.5, label="simulated")
@@ -57,7 +67,7 @@ def _mean_label(name: str, summary: Mapping[str, Any], key: str) -> str:
 
 def _saturation(record: RunRecord, out: Path) -> Path:
     series, summary = record.series, record.summary
-    fig, axes = new_figure()
+    fig, axes = new_figure(margins=_LINE_MARGINS)
     ax = axes[0][0]
     t = series["time_s"] / DAY
     ax.plot(t, 100 * series["sat_film"], label=_mean_label("film", summary, "sat_film_mean"))
@@ -113,7 +123,7 @@ def _fields(record: RunRecord, out: Path) -> Path:
         ),
     ]
     time_s = snapshot.time_s
-    fig, axes = new_figure(2, 2, width=5.0, height=2.6)
+    fig, axes = new_figure(2, 2, width=5.0, height=2.6, margins=_MAP_MARGINS)
     for ax, (title, label, values, kwargs) in zip(axes.ravel(), maps, strict=True):
         if label.startswith("c "):
             ax.set_facecolor("0.75")  # shows through where the solid is masked

@@ -35,7 +35,8 @@ _FIGURE_MODULES = {
 }
 
 
-def _figure_module(scenario: str) -> ModuleType:
+def figure_module(scenario: str) -> ModuleType:
+    """The figure module of ``scenario`` (imported on first use)."""
     if scenario not in _FIGURE_MODULES:
         raise ValueError(f"no figures registered for scenario {scenario!r}")
     return importlib.import_module(_FIGURE_MODULES[scenario])
@@ -46,7 +47,7 @@ def redraw_run(run_dir: str | Path) -> list[Path]:
     files written."""
     run_dir = Path(run_dir)
     scenario = json.loads((run_dir / META_FILE).read_text())["scenario"]
-    module = _figure_module(scenario)
+    module = figure_module(scenario)
     out = run_dir / FIGURES_DIR
     out.mkdir(exist_ok=True)
     folder = RunFolder(run_dir)
@@ -66,7 +67,7 @@ def draw_finished_run(run_dir: str | Path, record: RunRecord | None) -> list[Pat
         return redraw_run(run_dir)
     out = Path(run_dir) / FIGURES_DIR
     out.mkdir(exist_ok=True)
-    written: list[Path] = _figure_module(record.scenario).draw(record, out)
+    written: list[Path] = figure_module(record.scenario).draw(record, out)
     return written
 
 

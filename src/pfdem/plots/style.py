@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,6 @@ STYLE = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "legend.frameon": False,
-    "figure.constrained_layout.use": True,
 }
 
 
@@ -46,10 +45,27 @@ def figure_note(text: str | None) -> Iterator[None]:
 
 
 def new_figure(
-    ncols: int = 1, nrows: int = 1, width: float = 5.0, height: float = 3.6
+    ncols: int = 1,
+    nrows: int = 1,
+    width: float = 5.0,
+    height: float = 3.6,
+    margins: Mapping[str, float] | None = None,
 ) -> tuple[Figure, Any]:
+    """A figure of ``nrows`` × ``ncols`` axes, each ``width`` × ``height`` inches.
+
+    By default matplotlib's constrained layout places the axes at every draw (it measures
+    every tick label, about half of a simple figure's cost); ``margins`` (keywords of
+    :meth:`~matplotlib.figure.Figure.subplots_adjust`: ``left``, ``right``, ``bottom``,
+    ``top``, ``wspace``, ``hspace``, as fractions of the figure) fixes the layout instead,
+    for figures whose labels have a known extent.
+    """
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(width * ncols, height * nrows))
+        fig = Figure(
+            figsize=(width * ncols, height * nrows),
+            layout="constrained" if margins is None else None,
+        )
+        if margins is not None:
+            fig.subplots_adjust(**margins)
         axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
 

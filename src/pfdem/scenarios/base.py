@@ -58,6 +58,14 @@ class Scenario(ABC):
         """A reason to stop early (e.g. the front reached the boundary), or None."""
         return None
 
+    def step_bound(self) -> float | None:
+        """The longest next step (internal time) the scenario's own time scales allow, or
+        None. The driver hands it to :meth:`~pfdem.phasefield.model.PhaseFieldModel.
+        suggest_dt`, which never shortens a step below the explicit scheme's limit for it:
+        it binds the schemes whose step is chosen for accuracy (``semi_implicit``,
+        ``imex_rk2``), e.g. a steering that acts once per step."""
+        return None
+
     # -- measures ---------------------------------------------------------------------------
     @property
     def time_s(self) -> float:

@@ -81,7 +81,7 @@ def test_figures_from_memory_equal_figures_from_the_folder(tmp_path, monkeypatch
     assert sorted(p.name for p in written) == sorted(from_memory)
     for path in written:
         assert path.read_bytes() == from_memory[path.name], path.name
-    frame = getattr(run_figures._figure_module(scenario), "figure_frame", None)
+    frame = getattr(run_figures.figure_module(scenario), "figure_frame", None)
     from_folder = read_run_record(RunFolder(out), frame)
     _assert_same_record(records[0], from_folder)
     if scenario == "packing":  # the movie's frames: every snapshot, reduced

@@ -50,6 +50,10 @@ log = logging.getLogger(__name__)
 FILM_HYSTERESIS_CELLS = 1.0
 """Front offset from its band's centre [cells] past which the film bands are re-centred."""
 
+STEPS_PER_EVACUATION = 1.0
+"""Steps per evacuation period at least, for the schemes whose step is chosen for accuracy
+(:meth:`Indentation.step_bound`)."""
+
 DIFFUSION_LIMITED = 0.8
 DISSOLUTION_LIMITED = 0.2
 
@@ -230,6 +234,17 @@ class Indentation(Scenario):
         )
         self.sat_well_integral += self.sat_well_now * self._step_s
         self.sat_film_integral += self.sat_film_now * self._step_s
+
+    def step_bound(self) -> float:
+        """The evacuation period, divided by :data:`STEPS_PER_EVACUATION`.
+
+        The well is reset at most once per step and, in ``target_saturation`` mode, the period
+        is steered at each reset from the mean well saturation since the last one: a step
+        longer than the period skips resets and the steering loses the target (the rate of
+        the main job with ``semi_implicit`` and no bound, one step ≈ 3 periods: −37 %). The
+        phase field's own accuracy is ``numerics.max_eta_change`` (front advance per step).
+        """
+        return self.evacuation_period / STEPS_PER_EVACUATION
 
     def should_stop(self) -> str | None:
         lowest = float(np.nanmin(self.front[: self.cells.radius]))

@@ -1,0 +1,58 @@
+"""Figures drawn by the child interpreter (``pfdem run``'s way) are those the run draws in
+its own process, byte for byte; a child whose run stops exits without drawing, and a child's
+failure reaches the parent with its error."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import pfdem
+import pfdem.plots.run_figures as run_figures
+from pfdem.plots.figure_process import FigureProcess, FigureProcessError
+
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "planar_front.toml"
+SHORT = [
+    "run.end_time_s=172800",
+    "planar_front.length_cells=48",
+    "output.snapshot_interval_s=43200",
+    "output.vtk=false",
+    "output.progress=false",
+]
+
+
+def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_path, monkeypatch):
+    def not_here(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("the parent drew the figures itself")
+
+    monkeypatch.setattr(run_figures, "draw_finished_run", not_here)
+    child = pfdem.run(EXAMPLE, tmp_path / "child", SHORT, figures_in_child=True).out_dir
+    monkeypatch.undo()
+    here = pfdem.run(EXAMPLE, tmp_path / "here", SHORT).out_dir
+    drawn = sorted(p.name for p in (child / "figures").iterdir())
+    assert drawn and drawn == sorted(p.name for p in (here / "figures").iterdir())
+    for name in drawn:
+        assert (child / "figures" / name).read_bytes() == (here / "figures" / name).read_bytes()
+
+
+def test_a_closed_child_exits_without_drawing():
+    process = FigureProcess("planar_front")
+    child = process._child
+    process.close()
+    assert child is not None and child.returncode == 0
+    with pytest.raises(FigureProcessError, match="already been used or closed"):
+        process.draw("unused", None)
+
+
+def test_a_failing_child_raises_with_its_error(tmp_path):
+    process = FigureProcess("planar_front")
+    missing = tmp_path / "no_such_run"  # no record: the child reads the folder, which is absent
+    with pytest.raises(FigureProcessError, match=r"exited with status 1:(.|\n)*no_such_run"):
+        process.draw(missing, None)
+
+
+def test_an_unknown_scenario_fails_in_the_child():
+    process = FigureProcess("no_such_scenario")
+    with pytest.raises(FigureProcessError, match="no figures registered"):
+        process.draw("unused", None)
