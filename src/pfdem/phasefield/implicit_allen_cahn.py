@@ -45,7 +45,6 @@ from typing import Any
 
 import numba
 import numpy as np
-import scipy.fft
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
@@ -107,6 +106,8 @@ class HelmholtzSolver:
         else:
             self._factors.move_to_end(key)
         if self.spectral:  # cached: 1/(d - bλ_k) of every DCT mode
+            import scipy.fft  # here: with scipy.special it costs ~0.1 s to import, needed only here
+
             modes = scipy.fft.dctn(rhs, type=2, norm="ortho")
             modes *= cached
             return scipy.fft.idctn(modes, type=2, norm="ortho", overwrite_x=True)

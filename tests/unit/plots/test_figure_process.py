@@ -4,6 +4,8 @@ failure reaches the parent with its error."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -56,3 +58,19 @@ def test_an_unknown_scenario_fails_in_the_child():
     process = FigureProcess("no_such_scenario")
     with pytest.raises(FigureProcessError, match="no figures registered"):
         process.draw("unused", None)
+
+
+def test_pfdem_run_never_imports_matplotlib_in_its_own_process(tmp_path):
+    script = (
+        "import sys\n"
+        "from pfdem.cli import main\n"
+        f"code = main(['run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'run')!r}, "
+        f"'--no-progress', *{['--set=' + s for s in SHORT]!r}])\n"
+        "heavy = sorted(m for m in ('matplotlib', 'scipy.fft', 'xarray') if m in sys.modules)\n"
+        "print(code, heavy)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True
+    )
+    assert done.stdout.strip().splitlines()[-1] == "0 []"
+    assert sorted(p.name for p in (tmp_path / "run" / "figures").iterdir())
