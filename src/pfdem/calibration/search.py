@@ -23,11 +23,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from pfdem.analysis.regime import DIFFUSION_LIMITED
 from pfdem.api import run
 from pfdem.calibration.data import RateData
 from pfdem.calibration.envelopes import EnvelopedFit, fit_data
 from pfdem.config import Config, ConfigError, load_config
-from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED
 
 if TYPE_CHECKING:
     from numpy.typing import NDArray

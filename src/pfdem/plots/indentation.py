@@ -19,9 +19,9 @@ from typing import Any
 import matplotlib.colors as mcolors
 import numpy as np
 
+from pfdem.analysis.regime import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 from pfdem.io.run_data import RunRecord
 from pfdem.plots.style import new_figure, save
-from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 
 DAY = 86400.0
 # fixed layouts (constrained layout measured every tick label at each save: half the cost)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pfdem.analysis.regime import regime
 from pfdem.analysis.steady import steady_rate
 from pfdem.config import Config
 from pfdem.grid import Grid
@@ -53,18 +54,6 @@ FILM_HYSTERESIS_CELLS = 1.0
 STEPS_PER_EVACUATION = 1.0
 """Steps per evacuation period at least, for the schemes whose step is chosen for accuracy
 (:meth:`Indentation.step_bound`)."""
-
-DIFFUSION_LIMITED = 0.8
-DISSOLUTION_LIMITED = 0.2
-
-
-def regime(sat_film: float) -> str:
-    """``diffusion`` when sat_film >= 80 %, ``dissolution`` when <= 20 %, else ``mixed``."""
-    if sat_film >= DIFFUSION_LIMITED:
-        return "diffusion"
-    if sat_film <= DISSOLUTION_LIMITED:
-        return "dissolution"
-    return "mixed"
 
 
 class Indentation(Scenario):
