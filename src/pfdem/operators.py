@@ -29,6 +29,13 @@ PARALLEL_MIN_CELLS = 100_000
 """Grids smaller than this run the serial kernels: thread start-up would cost more than it saves."""
 
 
+def free_cores() -> int:
+    """Cores not busy with other work: ``cpu_count - load + 1``, the 1-minute load average
+    counting this process (so at least 1 on an idle machine with this process running)."""
+    cores = os.cpu_count() or 1
+    return round(cores - os.getloadavg()[0]) + 1
+
+
 def parallel_threads(n_cells: int) -> int:
     """Threads for a parallel kernel over ``n_cells``: 1 below :data:`PARALLEL_MIN_CELLS`,
     else the cores not busy with other work (``cpu_count - load + 1``, the 1-minute load
@@ -41,8 +48,7 @@ def parallel_threads(n_cells: int) -> int:
     if n_cells < PARALLEL_MIN_CELLS:
         return 1
     cores = os.cpu_count() or 1
-    free = round(cores - os.getloadavg()[0]) + 1
-    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, free))
+    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, free_cores()))
 
 
 @contextmanager

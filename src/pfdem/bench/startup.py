@@ -7,9 +7,11 @@ Three times of that one run are compared:
 - imports: the sum of the top-level entries of the import-time report of the command's
   process, i.e. every module import on its critical path, lazy ones included (numba's
   typing and lowering modules, loaded with the first cached kernel, among them; the
-  report's own overhead counts too, so this is an upper bound). The figure process
-  (:mod:`pfdem.plots.figure_process`) imports matplotlib beside the run, off that path;
-  its cost shows in the command's CPU time, reported too;
+  report's own overhead counts too, so this is an upper bound). Where a second core is
+  free, the figure process (:mod:`pfdem.plots.figure_process`) imports matplotlib beside
+  the run, off that path (its cost shows in the command's CPU time, reported too); on a
+  loaded machine the run draws them itself and the import counts here
+  (``figures_drawn_by``);
 - physics: ``wall_time_s`` of ``summary.json`` (the stepping loop with its outputs);
 - figures: ``figures_wall_time_s`` of ``meta.json`` (from the end of the stepping until the
   figures are on disk: handing the record over, drawing and saving).
@@ -118,8 +120,6 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
         "import_ratio_target": IMPORT_RATIO_TARGET,
         "figure_ratio": figure_ratio,
         "figure_ratio_target": FIGURE_RATIO_TARGET,
-        "figures_from": (
-            "memory (the run's own arrays, no snapshot re-read), drawn by a child "
-            "interpreter started with the run"
-        ),
+        "figures_from": "memory (the run's own arrays, no snapshot re-read)",
+        "figures_drawn_by": meta.get("figures_drawn_by"),
     }

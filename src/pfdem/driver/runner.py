@@ -28,6 +28,7 @@ from pfdem.driver.resume_checks import (
 from pfdem.driver.simulation import Simulation
 from pfdem.io.lock import RunFolderError, RunFolderLock
 from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
+from pfdem.operators import free_cores
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
 
@@ -88,8 +89,11 @@ def _simulation(
 
 def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | None:
     """The child that will draw the figures, started now so that its imports overlap the
-    run (:mod:`pfdem.plots.figure_process`); None to draw them in this process."""
-    if not (figures_in_child and config.output.figures):
+    run (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked
+    so, or when no second core is free (:func:`~pfdem.operators.free_cores`; on a loaded
+    machine the child would only compete with the run for a core and add its own start-up).
+    """
+    if not (figures_in_child and config.output.figures) or free_cores() < 2:
         return None
     from pfdem.plots.figure_process import FigureProcess
 
@@ -122,7 +126,10 @@ def _finish(
             from pfdem.plots.run_figures import draw_finished_run
 
             draw_finished_run(folder.path, sim.run_record(summary))
-        folder.update_meta(figures_wall_time_s=time.perf_counter() - t0)
+        folder.update_meta(
+            figures_wall_time_s=time.perf_counter() - t0,
+            figures_drawn_by="child process" if figures is not None else "run process",
+        )
     return RunResult(folder.path, summary)
 
 

@@ -4,6 +4,7 @@ failure reaches the parent with its error."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import pfdem
+import pfdem.driver.runner as runner
 import pfdem.plots.run_figures as run_figures
 from pfdem.plots.figure_process import FigureProcess, FigureProcessError
 
@@ -29,13 +31,23 @@ def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_
         raise AssertionError("the parent drew the figures itself")
 
     monkeypatch.setattr(run_figures, "draw_finished_run", not_here)
+    monkeypatch.setattr(runner, "free_cores", lambda: 2)
     child = pfdem.run(EXAMPLE, tmp_path / "child", SHORT, figures_in_child=True).out_dir
     monkeypatch.undo()
     here = pfdem.run(EXAMPLE, tmp_path / "here", SHORT).out_dir
+    assert json.loads((child / "meta.json").read_text())["figures_drawn_by"] == "child process"
+    assert json.loads((here / "meta.json").read_text())["figures_drawn_by"] == "run process"
     drawn = sorted(p.name for p in (child / "figures").iterdir())
     assert drawn and drawn == sorted(p.name for p in (here / "figures").iterdir())
     for name in drawn:
         assert (child / "figures" / name).read_bytes() == (here / "figures" / name).read_bytes()
+
+
+def test_without_a_free_core_the_run_draws_its_figures_itself(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "free_cores", lambda: 1)
+    out = pfdem.run(EXAMPLE, tmp_path / "run", SHORT, figures_in_child=True).out_dir
+    assert json.loads((out / "meta.json").read_text())["figures_drawn_by"] == "run process"
+    assert sorted((out / "figures").iterdir())
 
 
 def test_a_closed_child_exits_without_drawing():
@@ -63,6 +75,8 @@ def test_an_unknown_scenario_fails_in_the_child():
 def test_pfdem_run_never_imports_matplotlib_in_its_own_process(tmp_path):
     script = (
         "import sys\n"
+        "import pfdem.driver.runner as runner\n"
+        "runner.free_cores = lambda: 2  # the child draws, whatever the machine's load\n"
         "from pfdem.cli import main\n"
         f"code = main(['run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'run')!r}, "
         f"'--no-progress', *{['--set=' + s for s in SHORT]!r}])\n"
