@@ -86,7 +86,9 @@ class NumericsSection(Section):
             "Allen-Cahn time scheme: explicit (forward Euler), semi_implicit (local eta-c "
             "exchange at the end of the step, drops its term from the stability limit) or "
             "imex_rk2 (second-order IMEX Runge-Kutta, Laplacian and exchange implicit: no "
-            "stability limit, step from max_eta_change and dt_max_s only)"
+            "stability limit, step from max_eta_change and dt_max_s only); for both implicit "
+            "schemes a steered scenario bounds the step by its own time scales "
+            "(indentation: the evacuation period), never below the explicit step"
         ),
         choices=("explicit", "semi_implicit", "imex_rk2"),
     )
@@ -98,7 +100,7 @@ class NumericsSection(Section):
         0.05,
         doc=(
             "accuracy limit: largest change of any eta in one step (the only step rule of "
-            "allen_cahn_scheme = imex_rk2 besides dt_max_s)"
+            "allen_cahn_scheme = imex_rk2 besides dt_max_s and the scenario's step bound)"
         ),
         gt=0.0,
         le=0.5,
