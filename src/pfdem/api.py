@@ -41,9 +41,10 @@ def run(
         is set up); without it an occupied folder raises :class:`~pfdem.io.lock.RunFolderError`
     command : command line recorded in ``meta.json``
     progress : force the progress bar on/off (default: ``output.progress``)
-    figures_in_child : draw the figures in a child interpreter started with the run, so
-        that its matplotlib import overlaps the stepping (what ``pfdem run`` does; the
-        figures are the same, :mod:`pfdem.plots.figure_process`)
+    figures_in_child : where a second core is free, draw the figures in a child
+        interpreter started with the run, so that its matplotlib import overlaps the
+        stepping (what ``pfdem run`` does; the figures are the same,
+        :mod:`pfdem.plots.figure_process`)
 
     Examples
     --------

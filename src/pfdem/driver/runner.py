@@ -97,7 +97,11 @@ def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | N
         return None
     from pfdem.plots.figure_process import FigureProcess
 
-    return FigureProcess(config.run.scenario)
+    try:
+        return FigureProcess(config.run.scenario)
+    except OSError as exc:  # no interpreter to start: the run draws them itself
+        log.warning("figures drawn in the run's process: no figure process (%s)", exc)
+        return None
 
 
 def _finish(
@@ -203,10 +207,10 @@ def run_scenario(
 
     A folder holding another run is refused (:class:`RunFolderOccupiedError`) unless
     ``force``; with ``force`` its run files are replaced once the new scenario is built.
-    Files in it that are not part of a run are left alone. ``figures_in_child``: draw the
-    figures in a child interpreter started before the scenario is built
-    (:mod:`pfdem.plots.figure_process`; what ``pfdem run`` does), so that its imports
-    overlap the run; the figures are the same.
+    Files in it that are not part of a run are left alone. ``figures_in_child``: where a
+    second core is free, draw the figures in a child interpreter started before the scenario
+    is built (:mod:`pfdem.plots.figure_process`; what ``pfdem run`` does), so that its
+    imports overlap the run; the figures are the same.
     """
     path = Path(out) if out is not None else default_out_dir(config)
     created = not path.exists()
