@@ -19,6 +19,7 @@ handles it and closes the child). A failure in the child is raised in the parent
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import signal
 import subprocess
@@ -41,11 +42,16 @@ class FigureProcess:
 
     def __init__(self, scenario: str) -> None:
         self.scenario = scenario
+        # the same pfdem as this process's, wherever it was imported from
+        source = str(Path(__file__).resolve().parents[2])
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [source, env.get("PYTHONPATH")]))
         self._child: subprocess.Popen[bytes] | None = subprocess.Popen(
             [sys.executable, "-m", "pfdem.plots.figure_process", scenario],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
+            env=env,
         )
 
     def draw(self, run_dir: str | Path, record: RunRecord | None) -> list[Path]:
