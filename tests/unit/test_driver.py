@@ -53,7 +53,7 @@ def test_blow_up_stops_with_message_and_keeps_checkpoint(examples_dir, tmp_path,
     from pfdem.phasefield.model import PhaseFieldModel
 
     # Force steps 8x past the explicit stability limit: the state must blow up and be caught.
-    monkeypatch.setattr(PhaseFieldModel, "suggest_dt", lambda self: 8.0 * self.dt_ref)
+    monkeypatch.setattr(PhaseFieldModel, "suggest_dt", lambda self, bound=None: 8.0 * self.dt_ref)
     out = tmp_path / "bad"
     with pytest.raises(SimulationDivergedError, match="unstable|non-finite"):
         pfdem.run(
