@@ -30,6 +30,9 @@ STYLE = {
 }
 
 
+NOTE_ROOM = 0.08
+"""Fraction of a fixed-layout figure's height given up to the banner of :func:`figure_note`."""
+
 _NOTE: contextvars.ContextVar[str | None] = contextvars.ContextVar("figure_note", default=None)
 
 
@@ -75,6 +78,8 @@ def save(fig: Figure, path: Path) -> Path:
     if note:
         title = fig.get_suptitle()
         fig.suptitle(f"{note}\n{title}" if title else note, color="tab:red", fontsize=9)
+        if fig.get_layout_engine() is None:  # a fixed layout: make room for the banner
+            fig.subplots_adjust(top=fig.subplotpars.top - NOTE_ROOM)
     with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."))
     return path
