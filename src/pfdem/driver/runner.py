@@ -123,12 +123,12 @@ def _finish(
     folder.write_summary(summary)
     folder.update_meta(status=summary["status"], finished=now_iso())
     if config.output.figures:
+        if figures is None:  # imported before the clock starts, as in the figure process
+            from pfdem.plots.run_figures import draw_finished_run
         t0 = time.perf_counter()
         if figures is not None:
             figures.draw(folder.path, sim.run_record(summary))
         else:
-            from pfdem.plots.run_figures import draw_finished_run
-
             draw_finished_run(folder.path, sim.run_record(summary))
         folder.update_meta(
             figures_wall_time_s=time.perf_counter() - t0,
