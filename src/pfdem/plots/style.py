@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +27,11 @@ STYLE = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "legend.frameon": False,
-    "figure.constrained_layout.use": True,
 }
 
+
+NOTE_ROOM = 0.08
+"""Fraction of a fixed-layout figure's height given up to the banner of :func:`figure_note`."""
 
 _NOTE: contextvars.ContextVar[str | None] = contextvars.ContextVar("figure_note", default=None)
 
@@ -46,10 +48,27 @@ def figure_note(text: str | None) -> Iterator[None]:
 
 
 def new_figure(
-    ncols: int = 1, nrows: int = 1, width: float = 5.0, height: float = 3.6
+    ncols: int = 1,
+    nrows: int = 1,
+    width: float = 5.0,
+    height: float = 3.6,
+    margins: Mapping[str, float] | None = None,
 ) -> tuple[Figure, Any]:
+    """A figure of ``nrows`` × ``ncols`` axes, each ``width`` × ``height`` inches.
+
+    By default matplotlib's constrained layout places the axes at every draw (it measures
+    every tick label, about half of a simple figure's cost); ``margins`` (keywords of
+    :meth:`~matplotlib.figure.Figure.subplots_adjust`: ``left``, ``right``, ``bottom``,
+    ``top``, ``wspace``, ``hspace``, as fractions of the figure) fixes the layout instead,
+    for figures whose labels have a known extent.
+    """
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(width * ncols, height * nrows))
+        fig = Figure(
+            figsize=(width * ncols, height * nrows),
+            layout="constrained" if margins is None else None,
+        )
+        if margins is not None:
+            fig.subplots_adjust(**margins)
         axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
 
@@ -59,6 +78,8 @@ def save(fig: Figure, path: Path) -> Path:
     if note:
         title = fig.get_suptitle()
         fig.suptitle(f"{note}\n{title}" if title else note, color="tab:red", fontsize=9)
+        if fig.get_layout_engine() is None:  # a fixed layout: make room for the banner
+            fig.subplots_adjust(top=fig.subplotpars.top - NOTE_ROOM)
     with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."))
     return path
