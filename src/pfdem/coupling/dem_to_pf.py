@@ -2,7 +2,9 @@
 
 - :func:`move_phase_map`: η after a rigid displacement (translation ``u``, rotation ``θ``
   about the point ``c``): ``η_new(x) = η_old(c + R(−θ)(x − c − u))``, bilinear interpolation
-  (``scipy.ndimage.map_coordinates``, order 1), η = 0 outside the old map.
+  (``scipy.ndimage.map_coordinates``, order 1); outside the old map η = 0 (``outside =
+  "zero"``, a grain in an empty box) or the nearest edge value (``"nearest"``, a closed domain
+  whose wall the phase field reaches: the zero-flux continuation).
 - :func:`contact_zone`: cells where the grain's η ≥ η_criterion inside the other body (η_j ≥
   η_criterion for a second grain, or the plate's mask), the paper's contact volume V_c.
 - :func:`contact_width`: the largest extent of that zone orthogonal to the contact normal n
@@ -24,11 +26,17 @@ def move_phase_map(
     rotation: float = 0.0,
     centre: ArrayLike | None = None,
     spacing: float = 1.0,
+    outside: str = "zero",
 ) -> NDArray[np.float64]:
     """η moved rigidly by ``translation`` (length unit) and ``rotation`` (rad) about ``centre``.
 
     ``centre`` defaults to the map's η-weighted centroid. Cell centres sit at ``(i + ½) h``.
+    Where the source point lies outside the old map, η is 0 (``outside="zero"``) or the value
+    of the nearest edge cell (``"nearest"``: a phase field that reaches a wall of a closed
+    domain keeps its wall value instead of being erased by a move away from it).
     """
+    if outside not in ("zero", "nearest"):
+        raise ValueError(f"outside must be 'zero' or 'nearest', got {outside!r}")
     u = np.asarray(translation, dtype=float) / spacing
     if centre is None:
         total = float(eta.sum())
@@ -43,7 +51,13 @@ def move_phase_map(
     src_x = c[0] + cos * dx + sin * dy
     src_y = c[1] - sin * dx + cos * dy
     return np.asarray(
-        ndimage.map_coordinates(eta, [src_x, src_y], order=1, mode="constant", cval=0.0)
+        ndimage.map_coordinates(
+            eta,
+            [src_x, src_y],
+            order=1,
+            mode="constant" if outside == "zero" else "nearest",
+            cval=0.0,
+        )
     )
 
 

@@ -39,7 +39,13 @@ The maps (:data:`DIFFUSIVITY_MAPS` by name):
   diffusive cell at every coupling (:func:`push_out_stranded`).
 
 :func:`push_out_stranded` and :func:`stranded_excess` act on a concentration field and a map
-(any map); they conserve Σ V c exactly.
+(any map); they conserve Σ V c exactly. A cell is *non-diffusive* when κ_c = 0 or κ_c is below
+a ``floor``: :func:`exchange_floor` gives Δx²/Δt_c, the κ_c under which a cell cannot exchange
+solute with a neighbour within one coupling interval Δt_c (the connected map's band cells with
+φ → 1 or φ → 0 reach κ_c ~ 1e-20 D_f and hold solute as surely as κ_c = 0).
+:func:`stranded_split` splits the solute in non-diffusive cells at a coupling into what sat
+there through the last interval (trapped) and what the new map or the rigid move put there
+(displaced, returned by the push-out at once).
 """
 
 from __future__ import annotations
@@ -161,19 +167,101 @@ def authors_map(
     return np.asarray(np.where(pore & ~film, pore_value, kappa))
 
 
+def exchange_floor(coupling_interval: float, cell_size: float = 1.0) -> float:
+    """κ_c below which a cell is non-diffusive over one coupling interval: Δx² / Δt_c.
+
+    A cell of κ_c < Δx²/Δt_c exchanges less than its own content with a neighbour within Δt_c
+    (diffusion time Δx²/κ_c longer than the interval). Units: ``cell_size`` and
+    ``coupling_interval`` in the units of the map (internal: Δx = 1).
+    """
+    if not (coupling_interval > 0 and np.isfinite(coupling_interval)):
+        raise ValueError(f"coupling_interval must be finite and > 0, got {coupling_interval}")
+    return float(cell_size**2 / coupling_interval)
+
+
+def non_diffusive(diffusivity: FloatArray, floor: float = 0.0) -> BoolArray:
+    """Cells of κ_c = 0 or κ_c < ``floor`` (:func:`exchange_floor`; 0 = exactly zero only)."""
+    diffusivity = np.asarray(diffusivity, dtype=float)
+    return np.asarray((diffusivity <= 0) | (diffusivity < floor))
+
+
 def stranded_excess(
-    c: FloatArray, diffusivity: FloatArray, volumes: FloatArray, reference: float = 1.0
+    c: FloatArray,
+    diffusivity: FloatArray,
+    volumes: FloatArray,
+    reference: float = 1.0,
+    floor: float = 0.0,
 ) -> float:
-    """Σ V |c - reference| over the cells with κ_c = 0 (solute no diffusion can move)."""
-    dead = diffusivity <= 0
+    """Σ V |c - reference| over the non-diffusive cells (κ_c = 0 or < ``floor``)."""
+    dead = non_diffusive(diffusivity, floor)
     return float(np.sum(np.abs(c[dead] - reference) * np.broadcast_to(volumes, c.shape)[dead]))
 
 
+@dataclass(frozen=True)
+class StrandedSplit:
+    """Solute Σ V |c - reference| in non-diffusive cells at a coupling, before the push-out.
+
+    Attributes
+    ----------
+    trapped : in cells that were non-diffusive in the previous map, i.e. through the whole
+        last interval (put there by dissolution or precipitation in those cells; the push-out
+        frees it, or the new map does when the cell became diffusive)
+    displaced : in cells diffusive in the previous map and non-diffusive in the new one (the
+        rigid move of η put solid over fluid that kept its c); the push-out returns it at once
+    total : Σ V |c - reference| over all cells (the denominator of the fractions)
+    """
+
+    trapped: float
+    displaced: float
+    total: float
+
+    @property
+    def trapped_fraction(self) -> float:
+        return self.trapped / self.total if self.total > 0 else 0.0
+
+    @property
+    def displaced_fraction(self) -> float:
+        return self.displaced / self.total if self.total > 0 else 0.0
+
+
+def stranded_split(
+    c: FloatArray,
+    previous: FloatArray,
+    current: FloatArray,
+    volumes: FloatArray,
+    reference: float = 1.0,
+    floor: float = 0.0,
+) -> StrandedSplit:
+    """Trapped and displaced solute at a coupling (:class:`StrandedSplit`).
+
+    Parameters
+    ----------
+    c : concentration before the push-out
+    previous, current : κ_c maps of the last interval and of the new coupling
+    volumes : cell volumes (grid shape, or broadcastable to it)
+    reference : c_eq in the unit of ``c``
+    floor : κ_c under which a cell counts as non-diffusive (:func:`exchange_floor`)
+    """
+    excess = np.abs(np.asarray(c, dtype=float) - reference) * np.broadcast_to(volumes, c.shape)
+    was_dead = non_diffusive(previous, floor)
+    now_dead = non_diffusive(current, floor)
+    return StrandedSplit(
+        trapped=float(excess[was_dead].sum()),
+        displaced=float(excess[now_dead & ~was_dead].sum()),
+        total=float(excess.sum()),
+    )
+
+
 def push_out_stranded(
-    c: FloatArray, diffusivity: FloatArray, volumes: FloatArray, reference: float = 1.0
+    c: FloatArray,
+    diffusivity: FloatArray,
+    volumes: FloatArray,
+    reference: float = 1.0,
+    floor: float = 0.0,
 ) -> FloatArray:
-    """Move the excess (or deficit) ``V (c - reference)`` of every cell with κ_c = 0 to its
-    nearest cell with κ_c > 0 (Euclidean, in cells) and reset it to ``reference``.
+    """Move the excess (or deficit) ``V (c - reference)`` of every non-diffusive cell (κ_c = 0
+    or < ``floor``) to its nearest diffusive cell (Euclidean, in cells) and reset it to
+    ``reference``.
 
     Σ V c is unchanged (to round-off). When no cell is diffusive, ``c`` is returned unchanged.
 
@@ -183,9 +271,10 @@ def push_out_stranded(
     diffusivity : κ_c map, grid shape
     volumes : cell volumes (grid shape, or broadcastable to it)
     reference : the value stranded cells are reset to (c_eq in the unit of ``c``)
+    floor : κ_c under which a cell counts as non-diffusive (:func:`exchange_floor`)
     """
     c = np.asarray(c, dtype=float)
-    dead = diffusivity <= 0
+    dead = non_diffusive(diffusivity, floor)
     if not dead.any() or dead.all():
         return c.copy()
     volumes = np.broadcast_to(np.asarray(volumes, dtype=float), c.shape)
@@ -201,22 +290,50 @@ def push_out_stranded(
 
 @dataclass(frozen=True)
 class DiffusivityMapRule:
-    """A named map and whether stranded solute is pushed out at each coupling."""
+    """A named map and how the coupling treats the solute it cannot reach.
+
+    Attributes
+    ----------
+    build : the map function
+    push_out : solute in non-diffusive cells is moved to the nearest diffusive cell at each
+        coupling (:func:`push_out_stranded`)
+    effective_floor : non-diffusive includes κ_c < Δx²/Δt_c (:func:`exchange_floor`), not only
+        κ_c = 0 (the connected map's graded band; the other maps have no such values)
+    phase_continued_at_walls : the rigid move continues η across the domain walls
+        (``move_phase_map(outside="nearest")``) instead of filling zeros, so a phase field that
+        reaches a wall (the plate's bottom) keeps its value there; the legacy and authors'
+        variants keep the zero fill of the reference code
+    description : one line for the docs
+    """
 
     build: Callable[..., FloatArray]
     push_out: bool
+    effective_floor: bool
+    phase_continued_at_walls: bool
     description: str
 
 
 DIFFUSIVITY_MAPS: dict[str, DiffusivityMapRule] = {
     "connected": DiffusivityMapRule(
-        connected_map, True, "every interface cell diffusive (graded band), nothing trapped"
+        connected_map,
+        True,
+        True,
+        True,
+        "every interface cell diffusive (graded band), nothing trapped beyond a coupling",
     ),
     "legacy": DiffusivityMapRule(
-        legacy_map, False, "pore η < ½ outside solids, film in the contact, 0 elsewhere"
+        legacy_map,
+        False,
+        False,
+        False,
+        "pore η < ½ outside solids, film in the contact, 0 elsewhere",
     ),
     "authors": DiffusivityMapRule(
-        authors_map, True, "reference code: pore η < 0.1, dilated by 2 cells, push-out"
+        authors_map,
+        True,
+        False,
+        False,
+        "reference code: pore η < 0.1, dilated by 2 cells, push-out",
     ),
 }
 """The κ_c maps by config name (``grain_on_plate.diffusivity_map``)."""

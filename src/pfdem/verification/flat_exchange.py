@@ -8,7 +8,8 @@ Set-up (internal units: cell 1, L = h = 1, c in c_eq; the grain-on-plate default
 β = 1/(V_m c_eq) = 62.27; k_prec = k_diss = 0.2 (0.005/Δx at Δx = R/40); κ_c from the κ_c map
 under test with the film value D_f = 1474.6 (3.2e-13 m²/s at Δx = 2.5 µm, L = 3/day) and the
 pore 100 × D_f. The map is rebuilt (and stranded solute pushed out where the map does so) every
-τ/10, as the coupling loop does.
+τ/10, as the coupling loop does; for the connected map "stranded" includes the cells of
+κ_c < Δx²/(τ/10), as there (:func:`pfdem.coupling.diffusivity_map.exchange_floor`).
 
 Exact rate (sharp interface, small excess so the fluid column H = N - ∫η stays put): the front
 moves at v = 3 L δ k (c_i - 1) (:mod:`pfdem.verification.front_velocity`) and takes up β v of
@@ -33,6 +34,7 @@ from scipy.optimize import brentq
 from pfdem.coupling.diffusivity_map import (
     DIFFUSIVITY_MAPS,
     build_diffusivity_map,
+    exchange_floor,
     push_out_stranded,
     stranded_excess,
 )
@@ -68,13 +70,21 @@ def analytic_time(
     return fluid_cells**2 / (pore * root**2)
 
 
-def _remap(model: PhaseFieldModel, name: str) -> NDArray[np.float64]:
+def nondiffusive_floor(name: str, interval: float) -> float:
+    """κ_c under which a cell counts as non-diffusive for map ``name`` with remaps every
+    ``interval``: Δx²/interval for maps with an effective floor (as the coupling loop), else 0."""
+    if not DIFFUSIVITY_MAPS[name].effective_floor:
+        return 0.0
+    return min(exchange_floor(interval), FILM_DIFFUSIVITY)
+
+
+def _remap(model: PhaseFieldModel, name: str, floor: float) -> NDArray[np.float64]:
     film = np.zeros(model.grid.shape, dtype=bool)
     kappa = build_diffusivity_map(
         name, model.eta, film, FILM_DIFFUSIVITY, PORE_FACTOR * FILM_DIFFUSIVITY
     )
     if DIFFUSIVITY_MAPS[name].push_out:
-        model.c = push_out_stranded(model.c, kappa, model.grid.cell_volumes)
+        model.c = push_out_stranded(model.c, kappa, model.grid.cell_volumes, floor=floor)
     model.set_diffusivity(kappa)
     return kappa
 
@@ -94,13 +104,14 @@ def exchange_run(regime: str, map_name: str) -> dict[str, Any]:
     fluid = grid.shape[0] - float(grid.integrate(model.eta[0]))
     tau = analytic_time(fluid, BETA, thickness, K_RATE, PORE_FACTOR * FILM_DIFFUSIVITY)
     times, remaining = [0.0], [1.0]
-    kappa = _remap(model, map_name)
+    floor = nondiffusive_floor(map_name, tau / REMAPS_PER_TAU)
+    kappa = _remap(model, map_name, floor)
     for _ in range(int(TIMES_TAU * REMAPS_PER_TAU)):
         advance(model, tau / REMAPS_PER_TAU)
         times.append(model.time)
         remaining.append(float(np.sum((model.c - 1.0) * volumes)) / excess0)
-        stranded = stranded_excess(model.c, kappa, volumes) / abs(excess0)
-        kappa = _remap(model, map_name)
+        stranded = stranded_excess(model.c, kappa, volumes, floor=floor) / abs(excess0)
+        kappa = _remap(model, map_name, floor)
     t, r = np.array(times), np.array(remaining)
     window = (t >= tau) & (t <= 4 * tau) & (r > 0)
     fitted = -1.0 / np.polyfit(t[window], np.log(r[window]), 1)[0] if window.sum() > 2 else math.nan

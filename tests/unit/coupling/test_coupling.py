@@ -69,6 +69,20 @@ def test_fractional_motion_keeps_the_grain():
     assert np.max(np.abs(back - eta)) < 0.05
 
 
+def test_move_away_from_a_wall_keeps_the_wall_value_with_nearest():
+    # a phase that reaches the wall at j = 0 (a grain phase through the plate's bottom)
+    eta = np.zeros((10, 12))
+    eta[:, :4] = 0.09
+    eta[:, 4:] = 1.0
+    up = (0.0, 1e-3)  # a small move away from the wall
+    assert np.all(move_phase_map(eta, up)[:, 0] == 0.0)  # zero fill: the wall row is erased
+    kept = move_phase_map(eta, up, outside="nearest")
+    np.testing.assert_allclose(kept[:, 0], 0.09, rtol=1e-12)
+    np.testing.assert_allclose(kept[:, 1:], move_phase_map(eta, up)[:, 1:], rtol=1e-12)
+    with pytest.raises(ValueError, match="outside"):
+        move_phase_map(eta, up, outside="wrap")
+
+
 def test_rotation_of_a_square_about_its_centre():
     eta = np.zeros((60, 60))
     eta[20:40, 25:35] = 1.0

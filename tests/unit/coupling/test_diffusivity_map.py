@@ -12,10 +12,13 @@ from pfdem.coupling.diffusivity_map import (
     authors_map,
     build_diffusivity_map,
     connected_map,
+    exchange_floor,
     legacy_map,
+    non_diffusive,
     push_out_stranded,
     solid_fraction,
     stranded_excess,
+    stranded_split,
 )
 from pfdem.diffusion import make_diffusion_solver
 from pfdem.grid import Grid
@@ -139,6 +142,52 @@ def test_push_out_conserves_and_empties_dead_cells():
     c2[0, 0] = 2.0
     out2 = push_out_stranded(c2, kappa, np.ones((20, 20)))
     assert out2[5, 5] == pytest.approx(2.0) and np.sum(out2) == pytest.approx(400.0 + 1.0)
+
+
+def test_exchange_floor_and_effectively_non_diffusive_cells():
+    assert exchange_floor(0.25) == pytest.approx(4.0)
+    assert exchange_floor(8.0, cell_size=2.0) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="coupling_interval"):
+        exchange_floor(0.0)
+    kappa = np.array([0.0, 1e-20, 0.3, 0.5, 2.0])
+    np.testing.assert_array_equal(non_diffusive(kappa), [True, False, False, False, False])
+    np.testing.assert_array_equal(non_diffusive(kappa, 0.5), [True, True, True, False, False])
+
+
+def test_push_out_with_a_floor_empties_the_band_cells_of_negligible_kappa():
+    # the connected map's grain side: κ_c = D_f [2(1 - φ)]² reaches 1e-20 D_f, never 0
+    eta, plate, zone = disc_on_plate()
+    kappa = connected_map(eta, zone, FILM, PORE, plate, 0.1)
+    rng = np.random.default_rng(5)
+    c = 1.0 + rng.normal(0, 0.1, kappa.shape)
+    volumes = np.ones(kappa.shape)
+    floor = 1e-3 * FILM
+    band = (kappa > 0) & (kappa < floor)
+    assert band.any() and not (kappa <= 0).any()
+    assert np.allclose(push_out_stranded(c, kappa, volumes), c)  # κ_c = 0 only: untouched
+    out = push_out_stranded(c, kappa, volumes, floor=floor)
+    assert np.all(out[band] == 1.0) and stranded_excess(out, kappa, volumes, floor=floor) == 0.0
+    assert np.sum(out) == pytest.approx(np.sum(c), rel=1e-14)
+    assert np.all(out[kappa >= floor] != 1.0)  # diffusive cells keep their own and gain
+
+
+def test_stranded_split_separates_trapped_from_displaced_solute():
+    previous = np.array([1.0, 0.0, 0.0, 1.0, 1.0])
+    current = np.array([1.0, 0.0, 1.0, 0.0, 1.0])
+    c = np.array([1.5, 1.2, 0.7, 1.1, 1.0])
+    split = stranded_split(c, previous, current, np.ones(5))
+    # cells 1 and 2 sat in κ_c = 0 through the interval (cell 2 is diffusive again now);
+    # cell 3 was diffusive and is cut off by the new map: displaced, pushed out at once
+    assert split.trapped == pytest.approx(0.2 + 0.3)
+    assert split.displaced == pytest.approx(0.1)
+    assert split.total == pytest.approx(0.5 + 0.2 + 0.3 + 0.1)
+    assert split.trapped_fraction == pytest.approx(0.5 / 1.1)
+    assert split.displaced_fraction == pytest.approx(0.1 / 1.1)
+    assert stranded_split(np.ones(5), previous, current, np.ones(5)).trapped_fraction == 0.0
+    # a floor makes the weak cell 4 (κ_c = 0.5 < 0.6) non-diffusive in both maps: trapped
+    weak = np.array([1.0, 0.0, 0.0, 1.0, 0.5])
+    c[4] = 1.4
+    assert stranded_split(c, weak, weak, np.ones(5), floor=0.6).trapped == pytest.approx(0.9)
 
 
 @pytest.mark.parametrize("face_mean", ["harmonic", "arithmetic"])

@@ -98,6 +98,68 @@ def test_fast_precipitation_widens_the_contact(examples_dir, tmp_path):
     assert fast["final_solid_activity"] <= slow["final_solid_activity"]
 
 
+def test_fast_precipitation_leaves_no_solute_in_non_diffusive_cells(
+    examples_dir, tmp_path, monkeypatch
+):
+    # k_prec/k_diss = 16: the connected map's band cells (κ_c ~ D_f [2(1-φ)]², down to 1e-20
+    # D_f) take up solute between couplings; at every coupling it is pushed out (issue 8)
+    residual: list[float] = []
+    update = GrainOnPlate.update_diffusivity
+
+    def recorded(self, zone):
+        update(self, zone)
+        floor = 1.0 / self.scaling.time_to_internal(self.s.coupling_interval_s)  # Δx²/Δt_c
+        cut_off = self.model.diffusivity < floor
+        excess = np.abs(self.model.c - 1.0) * self.grid.cell_volumes
+        residual.append(float(excess[cut_off].sum() / excess.sum()) if excess.sum() else 0.0)
+
+    monkeypatch.setattr(GrainOnPlate, "update_diffusivity", recorded)
+    result = pfdem.run(
+        examples_dir / "grain_on_plate.toml",
+        tmp_path / "fast",
+        [*SHORT, "run.end_time_s=43200", "chemistry.k_prec=0.08"],
+    )
+    assert len(residual) >= 5 and max(residual) < 1e-12
+    with open(result.out_dir / "series.csv") as f:
+        series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    # the measure sees what sat in those cells through an interval, and returns it
+    assert max(row["trapped_fraction"] for row in series) > 1e-3
+    assert all(row["stranded_fraction"] >= row["displaced_fraction"] for row in series)
+    assert max(row["coupling_mass_error"] for row in series) < 1e-9
+    assert result.summary["mass_balance_relative_error"] < 1e-9
+    assert result.summary["max_trapped_fraction"] > 1e-3
+
+
+@pytest.mark.parametrize(("name", "kept"), [("connected", True), ("authors", False)])
+def test_upward_move_keeps_the_grain_phase_at_the_plate_bottom(examples_dir, name, kept):
+    # at fast precipitation the grain phase grows through the plate to the domain's bottom
+    # (η ≈ 0.09 there after ~9 days at k_prec/k_diss = 16); a coupling whose DEM moves the
+    # grain up must not erase that row (zero fill), which left κ_c = 0 cells whose η then
+    # regrew and drove c below 0 (issue 8: the 28.7 % stranded of the 16 x 6 case)
+    scenario = GrainOnPlate(
+        load_config(
+            examples_dir / "grain_on_plate.toml",
+            [*SHORT, f"grain_on_plate.diffusivity_map={name!r}"],
+        )
+    )
+    scenario.couple()
+    model = scenario.model
+    below = np.abs(np.arange(model.grid.shape[0]) + 0.5 - scenario.centre0[0]) < 20
+    model.eta[0][below, :4] = 0.09
+    model.c[below, :4] = 1.1
+    width = scenario.contact["overlap_width_m"]
+    scenario.dem_equilibrium = lambda vertices: (1e-9, 1.0, "CONVERGED", width)  # up by 1 nm
+    scenario.couple()
+    bottom = model.eta[0][below, 0]
+    if kept:
+        np.testing.assert_allclose(bottom, 0.09, rtol=1e-6)
+        assert np.all(model.diffusivity > 0.0)
+        assert scenario.displaced_fraction == 0.0
+    else:  # the reference code's zero fill, kept for the authors' and legacy variants
+        assert np.all(bottom == 0.0)
+    assert scenario.coupling_mass_error < 1e-12
+
+
 def test_bad_geometry(examples_dir):
     with pytest.raises(ConfigError, match="at least 4 interface widths"):
         load_config(examples_dir / "grain_on_plate.toml", ["grain_on_plate.cell_size_m=2e-5"])

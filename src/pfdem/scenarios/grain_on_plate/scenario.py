@@ -16,7 +16,17 @@ exchange a named function of :mod:`pfdem.coupling`:
    κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that in the pore; by default
    ("connected") every interface cell is diffusive, "legacy" cuts off the grain half of the
    interface and the plate outside the contact, "authors" is the reference code's dilated map;
-   solute left in cells of κ_c = 0 is moved to the nearest diffusive cell (connected, authors).
+   solute left in non-diffusive cells is moved to the nearest diffusive cell (connected,
+   authors): cells of κ_c = 0, and for "connected" also κ_c < Δx²/Δt_c (no exchange with a
+   neighbour within the coupling interval Δt_c; :func:`exchange_floor`). With "connected" the
+   move of step 3 continues η across the domain walls (``outside="nearest"``), so a grain
+   phase that reached the plate's bottom is not erased by a move away from it.
+
+Trapping diagnostic (series): ``trapped_fraction`` is the solute Σ V|c - c_eq| that sat in
+non-diffusive cells through the last interval, ``displaced_fraction`` the solute in cells the
+new map made non-diffusive (solid moved over fluid that kept its c; the push-out returns it at
+once), both over Σ V|c - c_eq|, before the push-out; ``stranded_fraction`` is what the push-out
+moves (every non-diffusive cell of the new map).
 
 ``geometry = "axisymmetric"``: a sphere in (r, z) about its axis (:mod:`.geometry`): step 2
 is the axial balance F = k_n V on the overlap volume of revolution of the lower η = ½ surface
@@ -50,8 +60,10 @@ from pfdem.coupling.dem_to_pf import (
 from pfdem.coupling.diffusivity_map import (
     DIFFUSIVITY_MAPS,
     build_diffusivity_map,
+    exchange_floor,
     push_out_stranded,
     stranded_excess,
+    stranded_split,
 )
 from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.driver.simulation import SimulationDivergedError
@@ -132,6 +144,8 @@ class GrainOnPlate(Scenario):
         self.contact: dict[str, float] = {}
         self.dem_status = ""
         self.stranded_fraction = 0.0
+        self.trapped_fraction = 0.0
+        self.displaced_fraction = 0.0
         self.coupling_mass_error = 0.0
 
     @classmethod
@@ -240,7 +254,9 @@ class GrainOnPlate(Scenario):
         )
         dy, force, self.dem_status, dem_width_m = self.dem_equilibrium(vertices)
         before = float(self.grid.integrate(model.eta[0]))
-        model.eta[0] = move_phase_map(model.eta[0], (0.0, dy), spacing=dx)
+        rule = DIFFUSIVITY_MAPS[s.diffusivity_map]
+        outside = "nearest" if rule.phase_continued_at_walls else "zero"
+        model.eta[0] = move_phase_map(model.eta[0], (0.0, dy), spacing=dx, outside=outside)
         self.remap_mass += model.params.beta * (before - float(self.grid.integrate(model.eta[0])))
         if self.couplings == 0:
             # the first equilibrium only seats the polygon (its area is not exactly the disc's)
@@ -285,11 +301,15 @@ class GrainOnPlate(Scenario):
     def update_diffusivity(self, zone: NDArray[np.bool_]) -> None:
         """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out.
 
-        Records ``stranded_fraction`` (Σ V|c - c_eq| in cells of κ_c = 0 over Σ V|c - c_eq|,
-        before any push-out) and ``coupling_mass_error`` (relative change of ∫(c + βη) made by
-        the map switch and the push-out; zero up to round-off).
+        Records, before any push-out and over Σ V|c - c_eq|: ``stranded_fraction`` (solute in
+        the new map's non-diffusive cells, what the push-out moves), ``trapped_fraction``
+        (solute in cells non-diffusive through the last interval) and ``displaced_fraction``
+        (in cells the new map made non-diffusive), :func:`stranded_split`; and
+        ``coupling_mass_error`` (relative change of ∫(c + βη) made by the map switch and the
+        push-out; zero up to round-off).
         """
         s, model = self.s, self.model
+        rule = DIFFUSIVITY_MAPS[s.diffusivity_map]
         film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
         diffusivity = build_diffusivity_map(
             s.diffusivity_map,
@@ -300,15 +320,24 @@ class GrainOnPlate(Scenario):
             self.plate_mask,
             s.contact_criterion,
         )
+        floor = self.nondiffusive_floor(film) if rule.effective_floor else 0.0
         volumes = self.grid.cell_volumes
-        total = float(np.sum(np.abs(model.c - 1.0) * volumes))
-        stranded = stranded_excess(model.c, diffusivity, volumes)
-        self.stranded_fraction = stranded / total if total > 0 else 0.0
+        split = stranded_split(model.c, model.diffusivity, diffusivity, volumes, floor=floor)
+        stranded = stranded_excess(model.c, diffusivity, volumes, floor=floor)
+        self.stranded_fraction = stranded / split.total if split.total > 0 else 0.0
+        self.trapped_fraction = split.trapped_fraction
+        self.displaced_fraction = split.displaced_fraction
         before = model.conserved_mass()
-        if DIFFUSIVITY_MAPS[s.diffusivity_map].push_out:
-            model.c = push_out_stranded(model.c, diffusivity, volumes)
+        if rule.push_out:
+            model.c = push_out_stranded(model.c, diffusivity, volumes, floor=floor)
         model.set_diffusivity(diffusivity)
         self.coupling_mass_error = abs(model.conserved_mass() - before) / abs(before)
+
+    def nondiffusive_floor(self, film: float) -> float:
+        """κ_c (internal) under which a cell is non-diffusive: Δx²/Δt_c (:func:`exchange_floor`),
+        never above the film value (the film and the pore always count as diffusive)."""
+        interval = self.scaling.time_to_internal(self.s.coupling_interval_s)
+        return min(exchange_floor(interval), film)
 
     def before_step(self, dt: float) -> None:
         if self.model.time >= self.next_coupling * (1 - 1e-12):
@@ -352,6 +381,8 @@ class GrainOnPlate(Scenario):
             "pore_supersaturation": self.pore_supersaturation(),
             "grain_area_m2": area,
             "stranded_fraction": self.stranded_fraction,
+            "trapped_fraction": self.trapped_fraction,
+            "displaced_fraction": self.displaced_fraction,
             "coupling_mass_error": self.coupling_mass_error,
         }
 
@@ -384,6 +415,8 @@ class GrainOnPlate(Scenario):
             "k_n_n_per_m3": self.k_n,
             "max_coupling_mass_error": max(r["coupling_mass_error"] for r in series),
             "max_stranded_fraction": max(r["stranded_fraction"] for r in series),
+            "max_trapped_fraction": max(r.get("trapped_fraction", 0.0) for r in series),
+            "max_displaced_fraction": max(r.get("displaced_fraction", 0.0) for r in series),
         }
         eps0 = self.initial_depth_m(self.s) / (2 * self.s.grain_radius_m)
         fits = spiers_summary(t, eps, initial_strain=eps0)
@@ -417,8 +450,15 @@ class GrainOnPlate(Scenario):
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
         state["grain_on_plate.contact"] = dict(self.contact)
+        for key in self.split_scalars:
+            state[f"grain_on_plate.{key}"] = getattr(self, key)
         return state
+
+    # the trapping split (not in checkpoints written before it existed: 0 until the next coupling)
+    split_scalars = ("trapped_fraction", "displaced_fraction")
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         super().load_state_dict(state)
         self.contact = {k: float(v) for k, v in state["grain_on_plate.contact"].items()}
+        for key in self.split_scalars:
+            setattr(self, key, float(state.get(f"grain_on_plate.{key}", 0.0)))
