@@ -25,11 +25,14 @@ The maps (:data:`DIFFUSIVITY_MAPS` by name):
   (φ < ½) at ``pore_value`` and the grain half of every interface graded as
   ``film_value · [2(1 - φ)]²``; inside solids ``film_value · min(1, φ / η_criterion)²``. Every
   cell with 0 < φ < 1, where dissolution or precipitation puts or takes solute, has κ_c > 0
-  and a path of diffusive cells to the pore and the film: nothing is trapped. The square
-  (an Archie-like law in the local fluid fraction) keeps the band thin: a linear grading lets
-  the grain's tail cells (η ≈ 0.999) act as a solute reservoir that slows the exchange of a
-  flat surface by 14 % against the sharp-interface rate; the square gives -4 % … -2 %
-  (``pfdem verify flat_precipitation flat_dissolution``).
+  and a path of diffusive cells to the pore and the film. The band's ends (φ → 1, φ → 0)
+  reach κ_c ~ 1e-20 D_f, as cut off as κ_c = 0: the coupling pushes their solute out with
+  ``floor = exchange_floor(Δt_c)`` (:data:`DIFFUSIVITY_MAPS` ``effective_floor``), so
+  nothing stays trapped beyond one coupling. The square (an Archie-like law in the local
+  fluid fraction) keeps the band thin: a linear grading lets the grain's tail cells
+  (η ≈ 0.999) act as a solute reservoir that slows the exchange of a flat surface by 14 %
+  against the sharp-interface rate; the square with the floor's push-out gives +3 % … +6 %
+  (``pfdem verify --case flat_precipitation --case flat_dissolution``).
 - :func:`legacy_map` (pfdem ≤ 0.1): pore (φ < ½ outside solids) at ``pore_value``, the film
   at ``film_value``, 0 elsewhere. With harmonic face means every cell with φ > ½ above the
   plate and every plate cell below the criterion is cut off (issue 8).
