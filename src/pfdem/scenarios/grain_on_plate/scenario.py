@@ -16,17 +16,11 @@ exchange a named function of :mod:`pfdem.coupling`:
    κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that in the pore; by default
    ("connected") every interface cell is diffusive, "legacy" cuts off the grain half of the
    interface and the plate outside the contact, "authors" is the reference code's dilated map;
-   solute left in non-diffusive cells is moved to the nearest diffusive cell (connected,
-   authors): cells of κ_c = 0, and for "connected" also κ_c < Δx²/Δt_c (no exchange with a
-   neighbour within the coupling interval Δt_c; :func:`exchange_floor`). With "connected" the
-   move of step 3 continues η across the domain walls (``outside="nearest"``), so a grain
-   phase that reached the plate's bottom is not erased by a move away from it.
-
-Trapping diagnostic (series): ``trapped_fraction`` is the solute Σ V|c - c_eq| that sat in
-non-diffusive cells through the last interval, ``displaced_fraction`` the solute in cells the
-new map made non-diffusive (solid moved over fluid that kept its c; the push-out returns it at
-once), both over Σ V|c - c_eq|, before the push-out; ``stranded_fraction`` is what the push-out
-moves (every non-diffusive cell of the new map).
+   solute in non-diffusive cells (κ_c = 0; "connected": also κ_c < Δx²/Δt_c,
+   :func:`exchange_floor`) goes to the nearest diffusive cell (connected, authors); with
+   "connected" step 3 continues η across the domain walls (a grain phase grown through the
+   plate is not erased by a move away from its bottom). Trapped / displaced solute:
+   :meth:`GrainOnPlate.update_diffusivity`.
 
 ``geometry = "axisymmetric"``: a sphere in (r, z) about its axis (:mod:`.geometry`): step 2
 is the axial balance F = k_n V on the overlap volume of revolution of the lower η = ½ surface
@@ -301,13 +295,11 @@ class GrainOnPlate(Scenario):
     def update_diffusivity(self, zone: NDArray[np.bool_]) -> None:
         """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out.
 
-        Records, before any push-out and over Σ V|c - c_eq|: ``stranded_fraction`` (solute in
-        the new map's non-diffusive cells, what the push-out moves), ``trapped_fraction``
-        (solute in cells non-diffusive through the last interval) and ``displaced_fraction``
-        (in cells the new map made non-diffusive), :func:`stranded_split`; and
-        ``coupling_mass_error`` (relative change of ∫(c + βη) made by the map switch and the
-        push-out; zero up to round-off).
-        """
+        Records, over Σ V|c - c_eq| before the push-out, ``stranded_fraction`` (solute in the new
+        map's non-diffusive cells: what the push-out moves), ``trapped_fraction`` (in cells
+        non-diffusive through the last interval) and ``displaced_fraction`` (in cells the new
+        map made non-diffusive; :func:`stranded_split`); ``coupling_mass_error``: the relative
+        change of ∫(c + βη) by the map switch and push-out (round-off)."""
         s, model = self.s, self.model
         rule = DIFFUSIVITY_MAPS[s.diffusivity_map]
         film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
@@ -334,8 +326,7 @@ class GrainOnPlate(Scenario):
         self.coupling_mass_error = abs(model.conserved_mass() - before) / abs(before)
 
     def nondiffusive_floor(self, film: float) -> float:
-        """κ_c (internal) under which a cell is non-diffusive: Δx²/Δt_c (:func:`exchange_floor`),
-        never above the film value (the film and the pore always count as diffusive)."""
+        """Non-diffusive below this κ_c (internal): Δx²/Δt_c, at most the film value."""
         interval = self.scaling.time_to_internal(self.s.coupling_interval_s)
         return min(exchange_floor(interval), film)
 
@@ -447,15 +438,13 @@ class GrainOnPlate(Scenario):
         "coupling_mass_error",
     )
 
+    split_scalars = ("trapped_fraction", "displaced_fraction")  # older checkpoints: 0
+
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
         state["grain_on_plate.contact"] = dict(self.contact)
-        for key in self.split_scalars:
-            state[f"grain_on_plate.{key}"] = getattr(self, key)
+        state.update({f"grain_on_plate.{k}": getattr(self, k) for k in self.split_scalars})
         return state
-
-    # the trapping split (not in checkpoints written before it existed: 0 until the next coupling)
-    split_scalars = ("trapped_fraction", "displaced_fraction")
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         super().load_state_dict(state)
