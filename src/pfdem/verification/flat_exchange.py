@@ -18,7 +18,7 @@ front and no flux at the far wall. The excess decays with the slowest mode's rat
 μ H tan(μ H) = k_s H / D_p; the analytic time is τ = 1/λ (≈ H/k_s + H²/(3 D_p)).
 
 Thresholds (issue 8): at t = 5τ at most 1 % of the initial excess ∫(c - 1) remains, and at most
-1 % of it sits in cells of κ_c = 0. The record also gives the fitted decay time and the same
+1 % of it sits in non-diffusive cells. The record also gives the fitted decay time and the same
 numbers for the other maps (the legacy map fails: it is the defect these cases guard against).
 """
 
@@ -47,7 +47,7 @@ from pfdem.verification.flat_interface import BARRIER_HEIGHT, Strip, advance, ma
 REMAINING_THRESHOLD = 0.01
 """Fraction of the initial excess left at 5 τ (issue 8: "removes ≥ 99 %")."""
 STRANDED_THRESHOLD = 0.01
-"""Fraction of the initial excess in cells of κ_c = 0 (issue 8: "≤ 1 % stranded")."""
+"""Fraction of the initial excess in non-diffusive cells (issue 8: "≤ 1 % stranded")."""
 TIMES_TAU = 5.0
 
 INTERFACE_CELLS = 6.0
