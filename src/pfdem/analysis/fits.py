@@ -4,8 +4,10 @@ The fits live in modules of one subject each:
 
 - :mod:`pfdem.analysis.regression`: proportional, linear and power least squares
   (:class:`Fit`);
-- :mod:`pfdem.analysis.spiers`: the Spiers creep law, its windows, the finite-initial-contact
-  form and local exponents;
+- :mod:`pfdem.analysis.spiers_law`: the Spiers creep law and its finite-initial-contact form
+  fitted to a set of points;
+- :mod:`pfdem.analysis.spiers`: those fits applied to a run: strain levels, windows, local
+  exponents and the summary keys;
 - :mod:`pfdem.analysis.theory`: simulated against theory (paper §2.3).
 """
 

@@ -3,7 +3,9 @@
 :class:`DEMSystem` owns the state of n rigid polygonal bodies and runs one explicit step as a
 sequence of named, swappable stages (:class:`Stages`); :func:`~pfdem.dem.equilibrium.
 relax_to_equilibrium` adds the stop criterion. Geometry and forces of the last step are kept for
-reports (:meth:`DEMSystem.contacts`).
+reports (:meth:`DEMSystem.contacts`, :meth:`DEMSystem.energy`), built by
+:mod:`pfdem.dem.measures`, which holds the record types (:class:`Contact`,
+:class:`EnergyBudget`, :class:`RigidDisplacement`, re-exported here).
 
 Examples
 --------
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,8 +38,15 @@ from pfdem.dem.broad_phase import candidate_pairs
 from pfdem.dem.errors import DEMInputError, require_in_range, require_positive
 from pfdem.dem.integrator import critical_time_step, kick, kick_drift
 from pfdem.dem.laws import ContactLaw, contact_forces
+from pfdem.dem.measures import (
+    Contact,
+    EnergyBudget,
+    RigidDisplacement,
+    contact_records,
+    energy_budget,
+    world_pieces,
+)
 from pfdem.dem.overlap_stage import pair_overlaps
-from pfdem.dem.pair_geometry import region_polygons
 from pfdem.dem.polygon import Polygon
 
 __all__ = ["Contact", "DEMSystem", "EnergyBudget", "RigidDisplacement", "Stages"]
@@ -72,79 +81,6 @@ class Stages:
     normal_law: Callable[..., Any] = contact_forces
     integrate_drift: Callable[..., Any] = kick_drift
     integrate_kick: Callable[..., Any] = kick
-
-
-@dataclass(frozen=True)
-class RigidDisplacement:
-    """Rigid motion of a body since the start: translation (m), shape (2,), and rotation (rad)."""
-
-    translation: FloatArray
-    rotation: float
-
-
-@dataclass(frozen=True)
-class Contact:
-    """One contact of the last step (body i < body j).
-
-    Attributes
-    ----------
-    body_i, body_j : int
-    normal : ndarray, shape (2,)
-        Unit normal n, from body i towards body j.
-    point : ndarray, shape (2,)
-        Point where the force acts (m).
-    normal_force : float
-        F_n (N) on body j along n (body i gets the opposite).
-    tangential_force : float
-        f_t (N) on body j along t = (-n_y, n_x).
-    force_on_j : ndarray, shape (2,)
-        F_n n + f_t t (N).
-    overlap_area : float
-        A (m²).
-    overlap_volume : float
-        V = t A (m³).
-    overlap_centroid : ndarray, shape (2,)
-        (m).
-    chord_length : float
-        |∂A/∂u| (m), the contact width of a convex pair.
-    overlap_polygons : list of ndarray, each shape (m, 2)
-        The overlap region as disjoint convex polygons (m).
-    region_code : int
-        Label of the overlap region within the pair (:mod:`pfdem.dem.regions`); 0 for a pair
-        of convex bodies.
-    """
-
-    body_i: int
-    body_j: int
-    normal: FloatArray
-    point: FloatArray
-    normal_force: float
-    tangential_force: float
-    force_on_j: FloatArray
-    overlap_area: float
-    overlap_volume: float
-    overlap_centroid: FloatArray
-    chord_length: float
-    overlap_polygons: list[FloatArray] = field(repr=False)
-    region_code: int = 0
-
-
-@dataclass(frozen=True)
-class EnergyBudget:
-    """Energies (J): kinetic, potential of the applied loads and gravity, and of the contacts.
-
-    ``contact`` is the exact potential k_n t A²/(2ℓ) of the ``"potential"`` law and NaN for the
-    ``"volumetric"`` law, which has no potential in general (docs/dem.md).
-    """
-
-    kinetic: float
-    applied: float
-    contact: float
-
-    @property
-    def total(self) -> float:
-        """kinetic + applied + contact (J)."""
-        return self.kinetic + self.applied + self.contact
 
 
 class DEMSystem:
@@ -401,69 +337,37 @@ class DEMSystem:
 
     def _world_pieces(self, body: int) -> list[FloatArray]:
         a = self.arrays
-        out = []
-        for p in range(a.body_piece_start[body], a.body_piece_start[body + 1]):
-            s0, s1 = a.piece_start[p], a.piece_start[p + 1]
-            out.append(np.column_stack([self._world_x[s0:s1], self._world_y[s0:s1]]))
-        return out
+        return world_pieces(body, a.body_piece_start, a.piece_start, self._world_x, self._world_y)
 
     def contacts(self, with_polygons: bool = True) -> list[Contact]:
         """Contacts of the last step, one per overlap region (a pair may have several).
 
-        With overlap polygons unless ``with_polygons`` is False.
+        With overlap polygons unless ``with_polygons`` is False (:func:`~pfdem.dem.measures.
+        contact_records`).
         """
-        out = []
-        stride = self.arrays.max_pieces_per_body
-        pair_polygons: dict[tuple[int, int], dict[int, list[FloatArray]]] = {}
-        for c in range(self._data.shape[0]):
-            i, j = int(self._ij[c, 0]), int(self._ij[c, 1])
-            code = int(self._keys[c] % (stride * stride))
-            d = self._data[c]
-            n = d[3:5].copy()
-            t = np.array([-n[1], n[0]])
-            polys: list[FloatArray] = []
-            if with_polygons:
-                if (i, j) not in pair_polygons:
-                    pair_polygons[(i, j)] = region_polygons(
-                        self._world_pieces(i), self._world_pieces(j), stride
-                    )
-                polys = pair_polygons[(i, j)].get(code, [])
-            out.append(
-                Contact(
-                    body_i=i,
-                    body_j=j,
-                    normal=n,
-                    point=d[5:7].copy(),
-                    normal_force=float(d[7]),
-                    tangential_force=float(d[8]),
-                    force_on_j=d[7] * n + d[8] * t,
-                    overlap_area=float(d[0]),
-                    overlap_volume=float(d[0] * self.thickness),
-                    overlap_centroid=d[1:3].copy(),
-                    chord_length=float(d[9]),
-                    overlap_polygons=polys,
-                    region_code=code,
-                )
-            )
-        return out
+        return contact_records(
+            self._ij,
+            self._keys,
+            self._data,
+            self.arrays.max_pieces_per_body,
+            self.thickness,
+            self._world_pieces if with_polygons else None,
+        )
 
     def energy(self) -> EnergyBudget:
-        """Kinetic energy, potential of applied loads and gravity, contact potential (J)."""
-        a = self.arrays
-        free = a.free
-        finite = np.isfinite(a.mass)
-        m = np.where(finite, a.mass, 0.0)
-        inertia = np.where(finite, a.inertia, 0.0)
-        v2 = free[:, 0] * self.velocity[:, 0] ** 2 + free[:, 1] * self.velocity[:, 1] ** 2
-        kinetic = 0.5 * float(
-            np.sum(m * v2) + np.sum(inertia * free[:, 2] * self.angular_velocity**2)
+        """Kinetic energy, potential of applied loads and gravity, contact potential (J).
+
+        :func:`~pfdem.dem.measures.energy_budget`; the contact potential is NaN for the
+        ``"volumetric"`` law.
+        """
+        potentials = self._data[:, 10] if self.law.normal_model == "potential" else None
+        return energy_budget(
+            self.arrays,
+            self.position,
+            self.rotation,
+            self.velocity,
+            self.angular_velocity,
+            self._applied,
+            self.gravity,
+            potentials,
         )
-        du = self.position - a.initial_position
-        load = self._applied[:, :2] + m[:, None] * self.gravity[None, :]
-        applied = -float(np.sum(free[:, :2] * load * du))
-        applied -= float(np.sum(free[:, 2] * self._applied[:, 2] * self.rotation))
-        if self.law.normal_model == "potential":
-            contact = float(self._data[:, 10].sum())
-        else:
-            contact = math.nan
-        return EnergyBudget(kinetic=kinetic, applied=applied, contact=contact)
