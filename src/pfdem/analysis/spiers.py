@@ -439,17 +439,21 @@ SUMMARY_MIN_LEVELS = 5
 
 
 def spiers_summary(
-    t: ArrayLike, eps: ArrayLike, initial_strain: float, level_times: ArrayLike | None = None
+    t: ArrayLike,
+    eps: ArrayLike,
+    initial_strain: float | None,
+    level_times: ArrayLike | None = None,
 ) -> dict[str, Any]:
     """The Spiers fits of one strain history as flat summary keys, on its :func:`strain_levels`.
 
     ``spiers_n``, ``_k_per_s``, ``_r``, ``_n_ci95``: :func:`fit_spiers` over the whole run (the
     paper's fit); ``spiers_n_<window>``, ``spiers_r_<window>``, ``spiers_n_ci95_<window>``:
     :func:`fit_spiers_windows` (windows with too few levels are left out);
-    ``spiers_offset_*``: :func:`fit_spiers_offset` with ε₀ = ``initial_strain``,
-    ``spiers_offset_free_*`` with ε₀ fitted (left out if the fit fails); ``local_n_late``,
-    ``local_n_late_reason``: :func:`late_local_exponent`; ``strain_levels``: the number of
-    levels; ``level_times``: ``"coupling"`` when every level has its coupling's time,
+    ``spiers_offset_*``: :func:`fit_spiers_offset` with ε₀ = ``initial_strain`` (left out when
+    it is None: no finite initial contact is known), ``spiers_offset_free_*`` with ε₀ fitted
+    (left out if the fit fails); ``local_n_late``, ``local_n_late_reason``:
+    :func:`late_local_exponent`; ``strain_levels``: the number of levels; ``level_times``:
+    ``"coupling"`` when every level has its coupling's time,
     ``"first_row"`` when none has (the lagged fallback of :func:`strain_levels`),
     ``"mixed"`` otherwise. Fewer than :data:`SUMMARY_MIN_LEVELS` levels: only ``strain_levels``,
     ``local_n_late`` = NaN and its reason.
@@ -458,7 +462,7 @@ def spiers_summary(
     ----------
     t : times [s]
     eps : strain ε (dimensionless)
-    initial_strain : ε₀ of the finite initial contact, e.g. d₀ / 2R
+    initial_strain : ε₀ of the finite initial contact, e.g. d₀ / 2R; None if not known
     level_times : time [s] at which each row's strain was set (``coupling_time_s``); None or
         NaN where unknown (:func:`strain_levels`)
     """
@@ -492,7 +496,8 @@ def spiers_summary(
             out[f"spiers_n_{name}"] = window.n
             out[f"spiers_r_{name}"] = window.r
             out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
-    for key, given in (("spiers_offset", initial_strain), ("spiers_offset_free", None)):
+    offsets = [("spiers_offset", initial_strain)] if initial_strain is not None else []
+    for key, given in [*offsets, ("spiers_offset_free", None)]:
         try:
             offset = fit_spiers_offset(ta, ea, initial_strain=given)
         except (RuntimeError, ValueError) as exc:  # no convergence of the 3-parameter fit

@@ -113,6 +113,10 @@ def test_late_local_exponent_of_a_staircase_is_the_law_not_round_off():
     summary = spiers_summary(rows, eps, initial_strain=0.0)
     assert summary["spiers_n"] == pytest.approx(1.0, abs=0.02)
     assert summary["local_n_late"] == n_late and summary["strain_levels"] == 100
+    # no known initial contact (a packing): the fixed-offset fit is left out, not made at 0
+    free = spiers_summary(rows, eps, initial_strain=None)
+    assert not any(k.startswith("spiers_offset_") and "free" not in k for k in free)
+    assert free["spiers_offset_free_n"] == summary["spiers_offset_free_n"]
 
 
 def test_late_local_exponent_with_few_couplings_is_nan_with_a_reason():

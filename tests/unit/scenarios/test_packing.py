@@ -206,16 +206,32 @@ def test_short_run_creeps_and_conserves(examples_dir, tmp_path):
     assert 0.5 < s["mean_strong_force_share"] <= 1.0
     assert s["mean_p90_over_p10"] >= 1.0
     assert 0 < s["largest_strain_step_share"] <= 1.0
-    # each coupling's row is at the end of the step reaching k × the interval, on a fixed
-    # schedule, and holds the new equilibrium; the creep law is fitted on those rows only
-    from pfdem.scenarios.packing.rearrangement import coupling_rows
-
-    first = coupling_rows(series["couplings"])
-    times = series["time_s"][first]
+    # each coupling is at the end of the step reaching k × the interval, on a fixed schedule,
+    # and the rows from it on hold the new equilibrium and its time; the creep law is fitted
+    # on one point per coupling, at that time
+    t, t_c, count = series["time_s"], series["coupling_time_s"], series["couplings"]
+    first = np.flatnonzero(np.diff(count) != 0.0) + 1
+    times = np.unique(t_c)
     k = np.arange(times.size)
+    assert times.size == s["couplings"] and np.all(t_c <= t)
     assert np.all(times >= k * 8640.0 - 1e-6) and np.all(times < k * 8640.0 + 2000.0)
-    assert np.all(np.diff(series["axial_strain"][first]) != 0.0)
+    assert np.all(t_c[first] > t[first - 1]) and np.all(np.diff(t_c[first]) > 0.0)
+    assert np.all(np.diff(series["axial_strain"][np.r_[0, first]]) != 0.0)
+    assert s["level_times"] == "coupling"
     assert s["spiers_points"] == s["couplings"] - 1  # t = 0 is dropped
+
+
+def test_checkpoint_without_coupling_time_gives_the_scheduled_one(examples_dir):
+    """A checkpoint written before coupling_time_s was kept: the latest coupling was one
+    coupling interval before the next one scheduled."""
+    scenario = Packing(load_config(examples_dir / "packing.toml", SHORT))
+    scenario.measure()  # couples at t = 0
+    state = scenario.state_dict()
+    assert state["packing.coupling_time_s"] == 0.0
+    del state["packing.coupling_time_s"]
+    state["packing.next_coupling"] = scenario.scaling.time_to_internal(3.5 * 8640.0)
+    scenario.load_state_dict(state)
+    assert scenario.coupling_time_s == pytest.approx(2.5 * 8640.0, rel=1e-12)
 
 
 def test_run_stops_at_the_axial_strain(examples_dir, tmp_path):

@@ -31,18 +31,24 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from pfdem.scenarios.packing.config import PackingSection
+
 __all__ = [
+    "PACKED_POROSITY_BOUND",
     "RESERVE_FORCE_FACTOR",
     "grain_outside_grid",
     "grain_pad",
     "grid_shape",
     "overlap_reserve_m",
+    "packing_grid_cells",
     "tail_cells",
     "wall_cells",
 ]
 
 #: contact force, in units of the mean σ·2R̄·t, whose wall overlap the walls hold
 RESERVE_FORCE_FACTOR = 8.0
+#: porosity (pore area / box area below the piston) above which no packed sample is expected
+PACKED_POROSITY_BOUND = 0.45
 
 
 def overlap_reserve_m(overlap_fraction: float, mean_radius_m: float) -> float:
@@ -96,3 +102,38 @@ def grain_outside_grid(
     }
     side = max(excess, key=lambda k: excess[k])
     return (side, float(excess[side])) if excess[side] > 0.0 else None
+
+
+def packing_grid_cells(s: PackingSection, interface_width_cells: float) -> int:
+    """Cells of the grid, without packing or allocating (for the memory preflight).
+
+    File grains: exact (their highest vertex). Generated grains: their packed height is
+    taken as ∫ grains / (W (1 - φ_b)) with the porosity bound φ_b =
+    :data:`PACKED_POROSITY_BOUND` (capped by the height of their initial grid,
+    :func:`pfdem.dem.generator.irregular_grains`, no DEM): an estimate from above for
+    packings under stress (measured porosities 0.25-0.33).
+    """
+    from pfdem.scenarios.packing.grains import mean_equivalent_radius_m
+
+    if s.source == "file":
+        from pfdem.scenarios.packing.grains import read_grains_file
+
+        grains = read_grains_file(s.grains_file)
+        width = s.box_width_m
+        top = max(float(g.vertices[:, 1].max()) for g in grains) if grains else 0.0
+        radius = mean_equivalent_radius_m(grains) if grains else s.mean_radius_m
+    else:
+        from pfdem.dem import PackingSpec
+        from pfdem.dem.generator import irregular_grains
+
+        spec = PackingSpec(
+            n_grains=s.n_grains, mean_radius_m=s.mean_radius_m, radius_cv=s.radius_cv,
+            irregularity=s.irregularity, n_vertices=s.n_vertices, seed=s.seed,
+        )  # fmt: skip
+        grains, width, grid_top = irregular_grains(spec)
+        area = sum(g.area for g in grains)
+        top = min(grid_top, area / (width * (1.0 - PACKED_POROSITY_BOUND)))
+        radius = mean_equivalent_radius_m(grains)  # packing moves them rigidly
+    reserve = overlap_reserve_m(s.dem_overlap_fraction, radius)
+    nx, ny = grid_shape(interface_width_cells, s.cell_size_m, width, top, reserve)
+    return nx * ny

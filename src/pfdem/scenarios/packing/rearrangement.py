@@ -18,26 +18,12 @@ from numpy.typing import NDArray
 
 __all__ = [
     "contact_changes",
-    "coupling_rows",
     "pair_array",
     "series_measures",
     "strong_network",
 ]
 
 Pair = tuple[int, int]
-
-
-def coupling_rows(couplings: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """The first series row of every coupling (the ``couplings`` column changes there).
-
-    The axial strain is the piston's position at the last equilibrium, so between two
-    couplings the series repeats it (a staircase); a creep law is fitted on these rows, at
-    the times the strain was reached.
-    """
-    c = np.asarray(couplings)
-    first = np.ones(c.shape, dtype=bool)
-    first[1:] = c[1:] != c[:-1]
-    return first
 
 
 def pair_array(pairs: Iterable[Pair]) -> NDArray[np.int64]:

@@ -12,7 +12,7 @@ plate to a box of grains (docs/packing.md):
 3. each η_j moved by its grain's own rigid motion (:class:`GrainBoxes.move`);
 4. per contact pair, the zone (grain–grain: both η ≥ η_criterion; grain–wall: η ≥ η_criterion
    inside the wall), its width S_c/t across the DEM normal, P = F_n/S_c, a_s = exp(P V_m/RT)
-   in the zone, 1 elsewhere;
+   in the zone, 1 elsewhere (:mod:`.contact_pass`);
 5. κ_c map: :func:`~pfdem.coupling.diffusivity_map.connected_map` with the film value
    κ_c·w/film_width in the zones (their union), ``pore_diffusivity_factor`` × that in the pore
    and the walls as solids: every interface cell exchanges solute with the pore and the film.
@@ -20,7 +20,9 @@ plate to a box of grains (docs/packing.md):
 The grains share ``order_parameters`` phase fields (:mod:`.phase_maps`); c is on the whole
 domain, which is closed. The change of ∫Σ η made by the interpolation of step 3 is booked as a
 source in the mass balance, and reported per coupling (``remap_drift_relative``). The axial
-strain is the piston's travel over the sample height at the first equilibrium.
+strain is the piston's travel over the sample height at the first equilibrium; the series'
+``coupling_time_s`` is the time of the latest coupling, at which that strain was set (the
+creep fits time each strain level by it, :mod:`.creep_fits`).
 """
 
 from __future__ import annotations
@@ -35,7 +37,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.config import Config, ConfigError
-from pfdem.coupling.dem_to_pf import contact_pressure, contact_width
 from pfdem.coupling.diffusivity_map import connected_map
 from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.dem import DEMFrame, Polygon
@@ -44,7 +45,6 @@ from pfdem.grid import Grid
 from pfdem.io.run_data import Snapshot
 from pfdem.io.run_folder import FieldSpec
 from pfdem.io.vtk_series import ExtraVtkWriter
-from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.tilt import tilt_warning
 from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
@@ -52,10 +52,12 @@ from pfdem.scenarios.packing.box import (
     grain_pad,
     grid_shape,
     overlap_reserve_m,
+    packing_grid_cells,
     tail_cells,
     wall_cells,
 )
 from pfdem.scenarios.packing.config import PackingSection
+from pfdem.scenarios.packing.contact_pass import WALLS, contact_pass
 from pfdem.scenarios.packing.contact_tilt import coupling_tilt
 from pfdem.scenarios.packing.creep_fits import creep_fits
 from pfdem.scenarios.packing.dem_series import movie_frame, write_dem_vtk_series
@@ -75,9 +77,6 @@ from pfdem.scenarios.packing.rearrangement import (
 from pfdem.scenarios.packing.walls import BoxWalls
 
 BoolArray = NDArray[np.bool_]
-WALLS = ("floor", "left", "right", "piston")
-#: porosity (pore area / box area below the piston) above which no packed sample is expected
-PACKED_POROSITY_BOUND = 0.45
 #: gap (cells) kept between the boxes of two grains of one order parameter
 COLOUR_GAP_CELLS = 2
 
@@ -102,6 +101,7 @@ class Packing(Scenario):
         "last_remap_mass",
         "next_coupling",
         "couplings",
+        "coupling_time_s",
         "recoloured",
     )
 
@@ -153,7 +153,7 @@ class Packing(Scenario):
         for j, eta_j in enumerate(maps):
             i0, i1, j0, j1 = box_array[j]
             eta[colour[j], i0:i1, j0:j1] = eta_j
-        self.masks = self._wall_masks()
+        self.masks = self.walls.masks(self.piston_y_m)
         c = np.full(self.grid.shape, config.chemistry.c_eq_mol_per_m3)
         self.film_diffusivity_m2_per_s = s.diffusivity_times_width_m3_per_s / s.film_width_m
         self.model = build_model(
@@ -164,6 +164,7 @@ class Packing(Scenario):
         self.last_remap_mass = 0.0
         self.next_coupling = 0.0
         self.couplings = 0
+        self.coupling_time_s = 0.0
         self.recoloured = 0
         self.contact: dict[str, float] = {}
         self.dem_status = ""
@@ -174,52 +175,9 @@ class Packing(Scenario):
 
     @classmethod
     def grid_cells(cls, config: Config) -> int:
-        """Cells of the grid, without packing or allocating (for the memory preflight).
-
-        File grains: exact (their highest vertex). Generated grains: their packed height is
-        taken as ∫ grains / (W (1 - φ_b)) with the porosity bound φ_b =
-        :data:`PACKED_POROSITY_BOUND` (capped by the height of their initial grid,
-        :func:`pfdem.dem.generator.irregular_grains`, no DEM): an estimate from above for
-        packings under stress (measured porosities 0.25-0.33).
-        """
+        """Cells of the grid, without packing or allocating (:func:`.packing_grid_cells`)."""
         s: PackingSection = config.scenario  # type: ignore[assignment]
-        w = config.phase_field.interface_width_cells
-        if s.source == "file":
-            from pfdem.scenarios.packing.grains import read_grains_file
-
-            grains = read_grains_file(s.grains_file)
-            width = s.box_width_m
-            top = max(float(g.vertices[:, 1].max()) for g in grains) if grains else 0.0
-            radius = mean_equivalent_radius_m(grains) if grains else s.mean_radius_m
-        else:
-            from pfdem.dem import PackingSpec
-            from pfdem.dem.generator import irregular_grains
-
-            spec = PackingSpec(
-                n_grains=s.n_grains, mean_radius_m=s.mean_radius_m, radius_cv=s.radius_cv,
-                irregularity=s.irregularity, n_vertices=s.n_vertices, seed=s.seed,
-            )  # fmt: skip
-            grains, width, grid_top = irregular_grains(spec)
-            area = sum(g.area for g in grains)
-            top = min(grid_top, area / (width * (1.0 - PACKED_POROSITY_BOUND)))
-            radius = mean_equivalent_radius_m(grains)  # packing moves them rigidly
-        reserve = overlap_reserve_m(s.dem_overlap_fraction, radius)
-        nx, ny = grid_shape(w, s.cell_size_m, width, top, reserve)
-        return nx * ny
-
-    # -- geometry -----------------------------------------------------------------------------
-    def _wall_masks(self) -> dict[str, BoolArray]:
-        nx, _ny = self.grid.shape
-        nw, dx = self.wall_cells, self.s.cell_size_m
-        i, j = np.indices(self.grid.shape)
-        inner = (i >= nw) & (i < nx - nw)
-        y = (j + 0.5) * dx
-        return {
-            "floor": (j < nw) & inner,
-            "left": i < nw,
-            "right": i >= nx - nw,
-            "piston": (y >= self.piston_y_m) & inner,
-        }
+        return packing_grid_cells(s, config.phase_field.interface_width_cells)
 
     # -- the coupling loop --------------------------------------------------------------------
     def grain_polygons_m(self) -> list[NDArray[np.float64]]:
@@ -257,22 +215,6 @@ class Packing(Scenario):
         self.dem_iterations = result.iterations
         return system
 
-    def _zone(self, a: int, b: int) -> tuple[BoolArray, tuple[slice, slice]]:
-        """Contact zone of grain a with body b (grain or wall), on a's box (step 4)."""
-        crit, eta, boxes = self.s.contact_criterion, self.model.eta, self.boxes
-        if b >= self.n_grains:
-            i0, i1, j0, j1 = boxes.box[a]
-            window = (slice(i0, i1), slice(j0, j1))
-            mask = self.masks[WALLS[b - self.n_grains]][window]
-            return (boxes.view(eta, a) >= crit) & mask, window
-        ba, bb = boxes.box[a], boxes.box[b]
-        i0, i1 = max(ba[0], bb[0]), min(ba[1], bb[1])
-        j0, j1 = max(ba[2], bb[2]), min(ba[3], bb[3])
-        window = (slice(i0, max(i1, i0)), slice(j0, max(j1, j0)))
-        za = eta[(boxes.colour[a], *window)] >= crit
-        zb = eta[(boxes.colour[b], *window)] >= crit
-        return za & zb, window
-
     def couple(self) -> None:
         """One pass of the coupling loop (module doc, steps 1-5)."""
         s, dx, model = self.s, self.s.cell_size_m, self.model
@@ -302,72 +244,27 @@ class Packing(Scenario):
         self.remap_mass += change
         self.last_remap_mass = change
         self.piston_y_m = float(system.polygon(self.n_grains + 3).vertices[:, 1].min())
-        self.masks = self._wall_masks()
+        self.masks = self.walls.masks(self.piston_y_m)
         if self.couplings == 0:
             self.reference_height_m = self.piston_y_m - self.wall_cells * dx
-        pairs: dict[tuple[int, int], list[Any]] = {}
-        for c in system.contacts(with_polygons=False):
-            pairs.setdefault((c.body_i, c.body_j), []).append(c)
-        chem = self.config.chemistry
-        a_s = np.ones(self.grid.shape)
-        zones = np.zeros(self.grid.shape, dtype=bool)
-        pressures, widths, n_gg, n_gw, grain_forces = [], [], 0, 0, []
-        current: set[tuple[int, int]] = set()
-        for (i, j), group in pairs.items():
-            grain, other = (i, j) if i < self.n_grains else (j, i)
-            if grain >= self.n_grains:
-                continue  # wall-wall
-            current.add((i, j))
-            force = float(sum(c.normal_force for c in group))
-            if other < self.n_grains:
-                grain_forces.append(force)
-            normal = max(group, key=lambda c: c.normal_force).normal
-            zone, window = self._zone(grain, other)
-            width = contact_width(zone, normal, dx)
-            if other < self.n_grains:
-                n_gg += 1
-            else:
-                n_gw += 1
-            if width <= 0.0 or force <= 0.0:
-                continue
-            pressure = contact_pressure(force, width, s.thickness_m)
-            act = float(
-                solid_activity(
-                    pressure,
-                    chem.molar_volume_m3_per_mol,
-                    chem.temperature_k,
-                    chem.gas_constant_j_per_mol_k,
-                )
-            )
-            sub = a_s[window]
-            sub[zone] = np.maximum(sub[zone], act)
-            zones[window] |= zone
-            pressures.append(pressure)
-            widths.append(width)
+        contacts = contact_pass(
+            system.contacts(with_polygons=False), model.eta, self.boxes, self.masks,
+            self.n_grains, criterion=s.contact_criterion, cell_size_m=dx,
+            thickness_m=s.thickness_m, chemistry=self.config.chemistry,
+        )  # fmt: skip
+        a_s = contacts.activity
         model.set_solid_activity(a_s)
         walls = np.logical_or.reduce([self.masks[k] for k in WALLS])
         film = self.film_diffusivity_m2_per_s
-        kappa = connected_map(
-            model.eta, zones, film, s.pore_diffusivity_factor * film, walls, s.contact_criterion
-        )
+        factor, crit = s.pore_diffusivity_factor, s.contact_criterion
+        kappa = connected_map(model.eta, contacts.zones, film, factor * film, walls, crit)
         model.set_diffusivity(self.scaling.diffusivity_to_internal(kappa))
-        made, lost = contact_changes(self.contact_pairs, current)
-        self.contact_pairs = pair_array(current)
-        strong_share, strong_force = strong_network(np.array(grain_forces))
+        made, lost = contact_changes(self.contact_pairs, contacts.pairs)
+        self.contact_pairs = pair_array(contacts.pairs)
+        strong_share, strong_force = strong_network(np.array(contacts.grain_forces_n))
         moves = [system.displacement(j) for j in range(self.n_grains)]
-        p = np.array(pressures) if pressures else np.full(1, np.nan)
-        wd = np.array(widths) if widths else np.full(1, np.nan)
         self.contact = {
-            "n_grain_contacts": float(n_gg),
-            "n_wall_contacts": float(n_gw),
-            "coordination_number": (2 * n_gg + n_gw) / self.n_grains,
-            "mean_pressure_pa": float(np.mean(p)),
-            "p10_pressure_pa": float(np.percentile(p, 10)),
-            "p50_pressure_pa": float(np.percentile(p, 50)),
-            "p90_pressure_pa": float(np.percentile(p, 90)),
-            "max_pressure_pa": float(np.max(p)),
-            "mean_contact_width_m": float(np.mean(wd)),
-            "p50_contact_width_m": float(np.percentile(wd, 50)),
+            **contacts.measures(self.n_grains),
             "largest_tilt_over_barrier": self._largest_tilt(a_s) / model.params.barrier_height,
             "dem_iterations": float(self.dem_iterations),
             "contacts_made": float(made),
@@ -378,6 +275,7 @@ class Packing(Scenario):
             "strong_force_share": strong_force,
         }
         self.couplings += 1
+        self.coupling_time_s = self.time_s
 
     def after_step(self) -> None:
         """Couple at the end of the step that reaches the next coupling time, so that the
@@ -427,6 +325,7 @@ class Packing(Scenario):
             "time_s": self.time_s,
             "axial_strain": self.axial_strain(),
             "couplings": float(self.couplings),
+            "coupling_time_s": self.coupling_time_s,
             "porosity": 1.0 - self.solid_area_m2() / (self.width_m * h),
             "height_m": h,
             "solid_area_m2": self.solid_area_m2(),
@@ -471,8 +370,9 @@ class Packing(Scenario):
                 out["tilt_warning"] = text
         if "contacts_made" in series[0]:
             out.update(series_measures({k: np.array([r[k] for r in series]) for k in series[0]}))
-        couplings = np.array([r["couplings"] for r in series]) if "couplings" in series[0] else None
-        out.update(creep_fits(t, eps, couplings))
+        # NaN for rows of a run resumed from a checkpoint written before the column
+        level_times = np.array([r.get("coupling_time_s", np.nan) for r in series])
+        out.update(creep_fits(t, eps, level_times))
         return out
 
     def snapshot(self) -> tuple[dict[str, NDArray[np.float64]], dict[str, FieldSpec]]:
@@ -521,6 +421,14 @@ class Packing(Scenario):
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        key = "packing.coupling_time_s"
+        if key not in state:
+            # a checkpoint written before coupling_time_s was kept: the latest coupling was
+            # at the scheduled time next_coupling - coupling_interval_s (after_step's fixed
+            # schedule), earlier than the step that made it by less than one step
+            interval = self.scaling.time_to_internal(self.s.coupling_interval_s)
+            last = max(float(state["packing.next_coupling"]) - interval, 0.0)
+            state = {**state, key: self.scaling.time_to_si(last)}
         super().load_state_dict(state)
         self.boxes.box = np.array(state["packing.box"], dtype=np.int64)
         self.boxes.colour = np.array(state["packing.colour"], dtype=np.int64)
@@ -531,4 +439,4 @@ class Packing(Scenario):
         self.dem_frame = DEMFrame.from_arrays(frame) if frame else None
         pairs = state.get("packing.contact_pairs")
         self.contact_pairs = None if pairs is None else np.asarray(pairs, np.int64).reshape(-1, 2)
-        self.masks = self._wall_masks()
+        self.masks = self.walls.masks(self.piston_y_m)

@@ -75,6 +75,21 @@ class BoxWalls:
                   blocked_dofs=("x", "rotation"), applied_force=(0.0, -force_n), name="piston"),
         ]  # fmt: skip
 
+    def masks(self, piston_y_m: float) -> dict[str, NDArray[np.bool_]]:
+        """Cells of the floor, left and right walls and of the piston (cell centres at or
+        above its lower face ``piston_y_m``, m), on the grid."""
+        nx, _ny = self.shape
+        nw, dx = self.wall_cells, self.cell_size_m
+        i, j = np.indices(self.shape)
+        inner = (i >= nw) & (i < nx - nw)
+        y = (j + 0.5) * dx
+        return {
+            "floor": (j < nw) & inner,
+            "left": i < nw,
+            "right": i >= nx - nw,
+            "piston": (y >= piston_y_m) & inner,
+        }
+
     def first_penetration(
         self, polygons_m: list[FloatArray], piston_y_m: float
     ) -> Penetration | None:
