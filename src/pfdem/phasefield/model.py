@@ -45,13 +45,13 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.diffusion import DiffusionSolver
 from pfdem.grid import Grid
-from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads, laplacian_at_2d
+from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads
+from pfdem.phasefield import kernels
 from pfdem.phasefield.free_energy import explicit_step_limit
 from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_step
 from pfdem.phasefield.tilt import coupled_tilt
@@ -82,182 +82,6 @@ class PhaseFieldParameters:
     beta: float
 
 
-def _allen_cahn_rate_py(
-    eta: NDArray[np.float64],
-    lap: NDArray[np.float64],
-    tilt: NDArray[np.float64],
-    barrier_height: float,
-    kappa: float,
-    out: NDArray[np.float64],
-) -> None:
-    flat_eta = eta.ravel()
-    flat_lap = lap.ravel()
-    flat_tilt = tilt.ravel()
-    flat_out = out.ravel()
-    for n in numba.prange(flat_eta.size):
-        e = flat_eta[n]
-        one_minus = 1.0 - e
-        well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
-        flat_out[n] = kappa * flat_lap[n] - well - flat_tilt[n] * 6.0 * e * one_minus
-
-
-_allen_cahn_rate = numba.njit(parallel=True, cache=True)(_allen_cahn_rate_py)
-_allen_cahn_rate_serial = numba.njit(cache=True)(_allen_cahn_rate_py)
-
-
-def _allen_cahn_rate_2d_py(
-    eta: NDArray[np.float64],
-    tilt: NDArray[np.float64],
-    w_plus: NDArray[np.float64],
-    w_minus: NDArray[np.float64],
-    w_other: float,
-    barrier_height: float,
-    kappa: float,
-    out: NDArray[np.float64],
-) -> None:
-    """Fused 2D rate: the zero-flux Laplacian (weights of pfdem.operators) and the local
-    terms in one pass over η, so η is read once per step instead of twice."""
-    n0, n1 = eta.shape
-    for i in numba.prange(n0):
-        for j in range(n1):
-            e = eta[i, j]
-            lap = laplacian_at_2d(eta, i, j, n0, n1, w_plus, w_minus, w_other)
-            one_minus = 1.0 - e
-            well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
-            out[i, j] = kappa * lap - well - tilt[i, j] * 6.0 * e * one_minus
-
-
-_allen_cahn_rate_2d = numba.njit(parallel=True, cache=True)(_allen_cahn_rate_2d_py)
-_allen_cahn_rate_2d_serial = numba.njit(cache=True)(_allen_cahn_rate_2d_py)
-
-
-def _fused_step_2d_py(
-    eta: NDArray[np.float64],
-    eta_next: NDArray[np.float64],
-    c: NDArray[np.float64],
-    solid_activity: NDArray[np.float64],
-    prescribed_tilt: NDArray[np.float64],
-    coupled: bool,
-    implicit_exchange: bool,
-    k_diss: float,
-    k_prec: float,
-    w_plus: NDArray[np.float64],
-    w_minus: NDArray[np.float64],
-    w_other: float,
-    barrier_height: float,
-    kappa: float,
-    dt: float,
-    beta: float,
-    source: NDArray[np.float64],
-    reaction: NDArray[np.float64],
-    rate_factor: NDArray[np.float64],
-    row_max_rate: NDArray[np.float64],
-) -> None:
-    """One step of every phase in one pass (2D): tilt, rate, update and solute source.
-
-    Explicit (``implicit_exchange`` False or a prescribed tilt): per cell, with u = a_s - c,
-    e_d = k u (or the prescribed map) and g_j = 6η_j(1-η_j), r_j = κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)
-    - e_d g_j; writes η_j + Δt r_j into ``eta_next``, ``source`` = -β Δt Σ_j r_j and
-    max_j |r_j| of each row into ``row_max_rate``.
-
-    Semi-implicit (coupled tilt): writes the tilt-free part Δt(κ∇²η_j - 2hη_j(1-η_j)(1-2η_j))
-    into ``eta_next``, k into ``rate_factor``, ``reaction`` = a = βΔt k Σ_j g_j and
-    ``source`` = -β Δt Σ_j (tilt-free r_j) + a a_s; :func:`_finish_exchange` completes η.
-    """
-    n_phases, n0, n1 = eta.shape
-    implicit = coupled and implicit_exchange
-    scale = -beta * dt
-    for i in numba.prange(n0):
-        largest = 0.0
-        for p in range(n_phases):
-            field = eta[p]
-            target = eta_next[p]
-            for j in range(n1):
-                k = 0.0
-                tilt = 0.0
-                if coupled:
-                    drive = solid_activity[i, j] - c[i, j]
-                    k = k_diss if drive > 0.0 else k_prec
-                    if not implicit:
-                        tilt = k * drive
-                else:
-                    tilt = prescribed_tilt[i, j]
-                e = field[i, j]
-                lap = laplacian_at_2d(field, i, j, n0, n1, w_plus, w_minus, w_other)
-                one_minus = 1.0 - e
-                well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
-                rate = kappa * lap - well - tilt * 6.0 * e * one_minus
-                if p == 0:
-                    source[i, j] = scale * rate
-                else:
-                    source[i, j] += scale * rate
-                if implicit:
-                    target[i, j] = dt * rate
-                    weight = 6.0 * e * one_minus
-                    if p == 0:
-                        reaction[i, j] = weight
-                        rate_factor[i, j] = k
-                    else:
-                        reaction[i, j] += weight
-                else:
-                    target[i, j] = e + dt * rate
-                    largest = max(largest, abs(rate))
-        if implicit:
-            for j in range(n1):
-                a = beta * dt * rate_factor[i, j] * reaction[i, j]
-                reaction[i, j] = a
-                source[i, j] += a * solid_activity[i, j]
-        row_max_rate[i] = largest
-
-
-def _finish_exchange_py(
-    eta: NDArray[np.float64],
-    eta_next: NDArray[np.float64],
-    c_new: NDArray[np.float64],
-    solid_activity: NDArray[np.float64],
-    rate_factor: NDArray[np.float64],
-    dt: float,
-) -> float:
-    """η_j¹ = η_j + (tilt-free Δη_j in ``eta_next``) - Δt k g_j (a_s - c¹); returns max|Δη|/Δt.
-
-    Arrays are flattened over the cells: ``eta`` and ``eta_next`` ``(n_phases, n_cells)``.
-    """
-    n_phases, n_cells = eta.shape
-    largest = np.zeros(n_cells)
-    for n in numba.prange(n_cells):
-        tilt = rate_factor[n] * (solid_activity[n] - c_new[n])
-        m = 0.0
-        for p in range(n_phases):
-            e = eta[p, n]
-            change = eta_next[p, n] - dt * tilt * 6.0 * e * (1.0 - e)
-            eta_next[p, n] = e + change
-            m = max(m, abs(change))
-        largest[n] = m
-    return largest.max() / dt if n_cells else 0.0
-
-
-_finish_exchange = numba.njit(parallel=True, cache=True)(_finish_exchange_py)
-_finish_exchange_serial = numba.njit(cache=True)(_finish_exchange_py)
-
-
-_fused_step_2d = numba.njit(parallel=True, cache=True)(_fused_step_2d_py)
-_fused_step_2d_serial = numba.njit(cache=True)(_fused_step_2d_py)
-
-
-@numba.njit(cache=True)
-def _max_abs_coupled_tilt(
-    c: NDArray[np.float64], solid_activity: NDArray[np.float64], k_diss: float, k_prec: float
-) -> float:
-    """max |k (a_s - c)| without temporaries (see :func:`pfdem.phasefield.tilt.coupled_tilt`)."""
-    flat_c = c.ravel()
-    flat_a = solid_activity.ravel()
-    largest = 0.0
-    for n in range(flat_c.size):
-        drive = flat_a[n] - flat_c[n]
-        largest = max(largest, abs((k_diss if drive > 0.0 else k_prec) * drive))
-    return largest
-
-
 class PhaseFieldModel:
     """State and step of the coupled model on one grid.
 
@@ -272,9 +96,10 @@ class PhaseFieldModel:
     prescribed_tilt : if given, e_d is this map and does not depend on c
     stability_safety, max_eta_change, dt_max : step controls (internal time)
     allen_cahn_scheme : ``"explicit"`` (forward Euler), ``"semi_implicit"`` (the local η-c
-        exchange taken at the end of the step, see :func:`_fused_step_2d_py`) or
-        ``"imex_rk2"`` (second-order IMEX, Laplacian and exchange implicit, step from
-        ``max_eta_change`` only, see :mod:`pfdem.phasefield.implicit_allen_cahn`)
+        exchange taken at the end of the step, see
+        :func:`pfdem.phasefield.kernels.fused_step_2d_py`) or ``"imex_rk2"`` (second-order
+        IMEX, Laplacian and exchange implicit, step from ``max_eta_change`` only, see
+        :mod:`pfdem.phasefield.implicit_allen_cahn`)
     """
 
     def __init__(
@@ -320,13 +145,19 @@ class PhaseFieldModel:
         self.last_max_rate = 0.0
         self._lap = np.empty(grid.shape)
         self._rate_kernel = (
-            _allen_cahn_rate if grid.size >= PARALLEL_MIN_CELLS else _allen_cahn_rate_serial
+            kernels.allen_cahn_rate
+            if grid.size >= PARALLEL_MIN_CELLS
+            else kernels.allen_cahn_rate_serial
         )
         self._fused_kernel = (
-            _allen_cahn_rate_2d if grid.size >= PARALLEL_MIN_CELLS else _allen_cahn_rate_2d_serial
+            kernels.allen_cahn_rate_2d
+            if grid.size >= PARALLEL_MIN_CELLS
+            else kernels.allen_cahn_rate_2d_serial
         )
         self._parallel = grid.size >= PARALLEL_MIN_CELLS
-        self._step_kernel = _fused_step_2d if self._parallel else _fused_step_2d_serial
+        self._step_kernel = (
+            kernels.fused_step_2d if self._parallel else kernels.fused_step_2d_serial
+        )
         self._rate = np.empty_like(self.eta)
         self._eta_next = np.empty_like(self.eta)
         self._source = np.empty(grid.shape)
@@ -334,7 +165,9 @@ class PhaseFieldModel:
         self._rate_factor = np.zeros(grid.shape)
         self._row_max_rate = np.empty(grid.shape[0])
         self._finish_kernel = (
-            _finish_exchange if grid.size >= PARALLEL_MIN_CELLS else _finish_exchange_serial
+            kernels.finish_exchange
+            if grid.size >= PARALLEL_MIN_CELLS
+            else kernels.finish_exchange_serial
         )
         rho = self.laplacian.spectral_radius_bound
         self._rho = rho
@@ -468,7 +301,7 @@ class PhaseFieldModel:
         if self.solid_activity.shape != self.grid.shape:
             return float(np.max(np.abs(self.tilt())))
         return float(
-            _max_abs_coupled_tilt(
+            kernels.max_abs_coupled_tilt(
                 self.c, np.ascontiguousarray(self.solid_activity), p.k_diss, p.k_prec
             )
         )
@@ -481,10 +314,11 @@ class PhaseFieldModel:
         """Advance η and c by ``dt`` (internal time), with the model's Allen-Cahn scheme.
 
         In 2D the tilt, the rate, the update of every η_j and the solute source are one
-        compiled pass (:func:`_fused_step_2d_py`); η is double-buffered, so ``self.eta`` is a
-        new array after each step (hold the model, not the array). The semi-implicit scheme
+        compiled pass (:func:`pfdem.phasefield.kernels.fused_step_2d_py`); η is
+        double-buffered, so ``self.eta`` is a new array after each step (hold the model, not
+        the array). The semi-implicit scheme
         adds the exchange as a linear sink of the solute solve and then completes η in a
-        second pass (:func:`_finish_exchange_py`).
+        second pass (:func:`pfdem.phasefield.kernels.finish_exchange_py`).
         """
         if self.eta.shape[0] == 0:
             self.c = self.diffusion.step(self.c, dt)
