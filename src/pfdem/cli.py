@@ -110,16 +110,28 @@ def _add_bench_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--peers", action="store_true", help="pfdem against FiPy and py-pde (pfdem[peers])"
     )
+    p.add_argument(
+        "--large",
+        action="store_true",
+        help="with --peers or --only peer_stiff_diffusion: also the stiff-diffusion sizes that "
+        "take minutes per run (FiPy 1024², py-pde 512² and 1024²; one alternated pair each, "
+        "about an hour on 2 cores)",
+    )
     p.set_defaults(func=_bench_main)
 
 
 def _bench_main(args: argparse.Namespace) -> int:
     import json
 
-    from pfdem.bench import all_passed, run_benchmarks, summary_line
+    from pfdem.bench import all_passed, resolve_names, run_benchmarks, summary_line
 
     only = [*(args.only or []), "peers"] if args.peers else args.only
-    results = run_benchmarks(only, quick=args.quick)
+    try:
+        resolve_names(only, quick=args.quick, large=args.large)
+    except ValueError as error:
+        print(f"pfdem bench: {error}", file=sys.stderr)
+        return 2
+    results = run_benchmarks(only, quick=args.quick, large=args.large)
     if args.json:
         print(json.dumps(results, indent=2, sort_keys=True))
     else:

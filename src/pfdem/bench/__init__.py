@@ -27,6 +27,7 @@ _BENCHMARKS: dict[str, str] = {
     "main_job_startup": "pfdem.bench.startup:startup_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
     "peers": "pfdem.bench.peers:peers_benchmark",
+    "peer_stiff_diffusion": "pfdem.bench.peers:stiff_diffusion_benchmark",
     "grain_on_plate_precipitation_campaign": (
         "pfdem.bench.campaigns:precipitation_campaign_benchmark"
     ),
@@ -40,10 +41,14 @@ CAMPAIGNS = frozenset({"grain_on_plate_precipitation_campaign", "grain_on_plate_
 """Whole §3 campaigns against their wall-time budgets (30 min, 2 h): run only with ``--only``;
 ``--only NAME --quick`` runs a tiny version of the campaign (seconds, no target)."""
 
-OPT_IN = SLOW | CAMPAIGNS | {"peers"}
-"""Not in the default run: the slow ones, the campaigns and ``peers`` (``pfdem bench
---peers``, needs the ``pfdem[peers]`` extra for FiPy and py-pde; a missing peer is reported
-as skipped)."""
+PEER_BENCHMARKS = frozenset({"peers", "peer_stiff_diffusion"})
+"""Against FiPy and py-pde (``pfdem bench --peers``, or the stiff-diffusion part alone with
+``--only peer_stiff_diffusion``; needs the ``pfdem[peers]`` extra, a missing peer is reported
+as skipped). Only these take ``large`` (``--large``: the stiff-diffusion sizes that take
+minutes per run)."""
+
+OPT_IN = SLOW | CAMPAIGNS | PEER_BENCHMARKS
+"""Not in the default run: the slow ones, the campaigns and the peers."""
 
 
 def summary_line(name: str, result: dict[str, Any]) -> str:
@@ -76,18 +81,37 @@ def _load(name: str) -> Callable[..., dict[str, Any]]:
     return fn
 
 
-def run_benchmarks(only: Sequence[str] | None = None, quick: bool = False) -> dict[str, Any]:
-    """Run the named benchmarks (all by default)."""
+def resolve_names(
+    only: Sequence[str] | None = None, quick: bool = False, large: bool = False
+) -> list[str]:
+    """The benchmarks a run executes; ValueError for an unknown name, or for ``large``
+    without one of :data:`PEER_BENCHMARKS`."""
     names = list(only) if only else benchmark_names()
     if quick:
         names = [n for n in names if n not in SLOW]
     unknown = [n for n in names if n not in _BENCHMARKS]
     if unknown:
         raise ValueError(f"unknown benchmark(s) {unknown}; valid: {', '.join(_BENCHMARKS)}")
+    if large and not PEER_BENCHMARKS & set(names):
+        raise ValueError(
+            f"--large applies to {', '.join(sorted(PEER_BENCHMARKS))} only, got {', '.join(names)}"
+        )
+    return names
+
+
+def run_benchmarks(
+    only: Sequence[str] | None = None, quick: bool = False, large: bool = False
+) -> dict[str, Any]:
+    """Run the named benchmarks (all by default, see :func:`resolve_names`); ``large`` goes
+    to the peer benchmarks (:data:`PEER_BENCHMARKS`)."""
+    names = resolve_names(only, quick, large)
     import os
 
     load_before = os.getloadavg()
-    results = {name: _load(name)(quick=quick) for name in names}
+    results = {
+        name: _load(name)(quick=quick, **({"large": large} if name in PEER_BENCHMARKS else {}))
+        for name in names
+    }
     return {
         "machine": {
             "load_average_before": [round(v, 2) for v in load_before],

@@ -11,7 +11,11 @@ Three comparisons, each reported as ratios ``t_peer / t_pfdem`` (above 1: pfdem 
    11, ``t_py-pde / t_pfdem`` ≥ :data:`IMEX_GOAL`, stated per resolution.
 2. ``peer_stiff_diffusion`` — 100 implicit steps (Δt = 1) on the stiff packing map
    (:func:`pfdem.bench.phasefield.packing_map`: κ_c = 0 in grains, 1 in the film, 100 in
-   the pore) at 256², 512², 1024²; the max difference of the solutions is stated first.
+   the pore) at 256², 512², 1024²; the max difference of the solutions is stated first, and
+   pfdem's memory floor (its factor read once per step at the same-size copy rate) beside its
+   time. FiPy at 1024² and py-pde at 512² and 1024² take minutes per run: they run only with
+   ``--large`` (one alternated pair each); ``pfdem bench --only peer_stiff_diffusion
+   [--large]`` runs this comparison alone.
 3. ``peer_coupled`` — the coupled Allen-Cahn + solute equations of the indentation test on
    its default grid (plane geometry, maps frozen: see :mod:`pfdem.bench.peer_models`),
    the front rate of every code stated against pfdem's.
@@ -186,14 +190,78 @@ def bm7_imex_rows(
     return rows
 
 
-def stiff_diffusion_comparison(quick: bool = False) -> dict[str, Any]:
-    """100 implicit steps on the packing map: max difference, then ``t_peer/t_pfdem``."""
+LARGE_SIZES = {"fipy": 512, "py-pde": 256}
+"""Largest stiff-diffusion size of each peer in the default run; beyond it a run takes minutes
+on 2 cores (FiPy 1024² ≈ 10 min, py-pde 512² ≈ 3 min, 1024² ≈ 11 min: docs/performance.md),
+so those sizes run only with ``large`` (``pfdem bench --peers --large``), one pair each."""
+
+
+def _one_pair(ours: Callable[[], Any], peer: Callable[[], Any]) -> tuple[dict[str, Any], float]:
+    """One alternated pair (ours, then the peer) for a size where a run takes minutes: the
+    timing fields of :func:`alternate_ratio` and the max difference of the two solutions."""
+    a, reference = _timed(ours)
+    b, solution = _timed(peer)
+    timing = {
+        "ratio": b / a,
+        "spread": None,
+        "pairs": 1,
+        "ratios": [b / a],
+        "stable": False,
+        "pfdem_best_s": a,
+        "peer_best_s": b,
+    }
+    return timing, float(np.max(np.abs(solution - reference)))
+
+
+def stiff_floor(n: int) -> dict[str, Any]:
+    """pfdem's stiff-diffusion step on n² (:func:`pfdem.bench.peer_models.stiff_pfdem`, after
+    its factorisation) against its memory floor: a step reads the factor once (SuperLU:
+    nnz(L+U) × 16 B, value + index; envelope Cholesky: its values twice, forward and
+    backward) at the copy rate of an array of the factor's size, both measured now.
+    ``step_s`` is the best of 5 steps."""
+    from pfdem.bench.phasefield import packing_map
+    from pfdem.bench.timing import best_time, copy_bandwidth_bytes_per_s
+    from pfdem.diffusion import make_diffusion_solver
+    from pfdem.grid import Grid
+
+    solver = make_diffusion_solver("lu", Grid((n, n)))
+    solver.set_diffusivity(packing_map(n))
+    c = np.ones((n, n))
+    solver.step(c, 1.0)  # factorises
+    step = best_time(lambda: solver.step(c, 1.0), repeat=5)
+    factor = solver._prepared(1.0)
+    if hasattr(factor, "L"):
+        kind, read, stored = "SuperLU", (factor.L.nnz + factor.U.nnz) * 16, None
+    else:
+        kind, stored = "envelope Cholesky", factor.nnz * 8
+        read = 2 * stored
+    bandwidth = copy_bandwidth_bytes_per_s(read)
+    floor = read / bandwidth
+    return {
+        "factor": kind,
+        "factor_MiB": (read if stored is None else stored) / 2**20,
+        "bytes_read_per_step": read,
+        "copy_bandwidth_GB_per_s": bandwidth / 1e9,
+        "step_s": step,
+        "floor_step_s": floor,
+        "step_over_floor": step / floor,
+    }
+
+
+def stiff_diffusion_comparison(quick: bool = False, large: bool = False) -> dict[str, Any]:
+    """100 implicit steps on the packing map: max difference, then ``t_peer/t_pfdem``.
+
+    Each size also gets pfdem's step time against its memory floor (:func:`stiff_floor`,
+    under ``pfdem_floor``; the runs' times include assembling and factorising once). Sizes
+    above :data:`LARGE_SIZES` are skipped unless ``large``; then they run one pair
+    (:func:`_one_pair`), the difference taken from that pair's solutions.
+    """
     from pfdem.bench import peer_models as pm
 
     sizes = [32, 64] if quick else [256, 512, 1024]
     steps = 5 if quick else 100
-    out: dict[str, Any] = {"sizes": sizes, "steps": steps, "dt": 1.0}
-    limits = {"fipy": 512, "py-pde": 256}  # beyond: minutes per run on 2 cores (see docs)
+    out: dict[str, Any] = {"sizes": sizes, "steps": steps, "dt": 1.0, "large": large}
+    out["pfdem_floor"] = {str(n): stiff_floor(n) for n in sizes}
     for name, runner in (("fipy", pm.stiff_fipy), ("py-pde", pm.stiff_pypde)):
         module = import_peer(name)
         if module is None:
@@ -201,17 +269,50 @@ def stiff_diffusion_comparison(quick: bool = False) -> dict[str, Any]:
             continue
         rows = []
         for n in sizes:
-            if not quick and n > limits[name]:
-                rows.append({"n": n, "skipped": "too slow for a repeated timing (see docs)"})
+            beyond = not quick and n > LARGE_SIZES[name]
+            if beyond and not large:
+                rows.append({"n": n, "skipped": "minutes per run: pfdem bench --peers --large"})
                 continue
             ours = pm.stiff_pfdem(n, steps)
             peer = runner(module, n, steps)
-            reference = ours()
-            difference = float(np.max(np.abs(peer() - reference)))
-            timing = alternate_ratio(ours, peer)
-            rows.append({"n": n, "max_difference": difference, **timing})
+            if beyond:
+                ours()  # its compiled kernels loaded before the pair
+                timing, difference = _one_pair(ours, peer)
+            else:
+                reference = ours()
+                difference = float(np.max(np.abs(peer() - reference)))
+                timing = alternate_ratio(ours, peer)
+            rows.append(
+                {
+                    "n": n,
+                    "max_difference": difference,
+                    **timing,
+                    "load_average_1min": os.getloadavg()[0],
+                }
+            )
         out[name] = {"rows": rows}
     return out
+
+
+def stiff_diffusion_benchmark(quick: bool = False, large: bool = False) -> dict[str, Any]:
+    """``pfdem bench --only peer_stiff_diffusion [--large]``: the stiff-diffusion comparison
+    of the peers run alone (its large sizes take most of an hour on 2 cores)."""
+    load_before = os.getloadavg()
+    result = stiff_diffusion_comparison(quick, large)
+    ratios = _all_ratios(result)
+    smallest = min(ratios) if ratios else math.nan
+    return {
+        **result,
+        "value": smallest,
+        "unit": "smallest t_peer / t_pfdem (above 1: pfdem faster)",
+        "baseline": 1.0,
+        "baseline_is": "equal time",
+        "ratio": smallest,
+        "target": None,
+        "passed": None,
+        "load_average_before": list(load_before),
+        "load_average_after": list(os.getloadavg()),
+    }
 
 
 def coupled_comparison(quick: bool = False) -> dict[str, Any]:
@@ -271,12 +372,13 @@ def _all_ratios(result: dict[str, Any]) -> list[float]:
     return ratios
 
 
-def peers_benchmark(quick: bool = False) -> dict[str, Any]:
-    """The three comparisons in one run; ``value`` is the smallest ratio measured."""
+def peers_benchmark(quick: bool = False, large: bool = False) -> dict[str, Any]:
+    """The three comparisons in one run; ``value`` is the smallest ratio measured. ``large``:
+    also the stiff-diffusion sizes that take minutes per run (:data:`LARGE_SIZES`)."""
     load_before = os.getloadavg()
     parts = {
         "bm7": bm7_comparison(quick),
-        "stiff_diffusion": stiff_diffusion_comparison(quick),
+        "stiff_diffusion": stiff_diffusion_comparison(quick, large),
         "coupled": coupled_comparison(quick),
     }
     ratios = [r for part in parts.values() for r in _all_ratios(part)]

@@ -75,14 +75,45 @@ def _coupled_model(n: int, phases: int = 2) -> PhaseFieldModel:
 
 
 def _fused_step_seconds(model: PhaseFieldModel, repeat: int = 5) -> float:
+    """Best wall time of one step [s] (small grids: of a block of steps, per step).
+
+    Single steps: on a shared machine the best of many short timings is the step's cost on a
+    core that was not taken away meanwhile (a block of many steps almost always is)."""
     dt = 1e-4  # small: the fields barely change while timed
 
     def one() -> None:
         model.step(dt)
 
     one()
-    number = max(1, int(2e6 // model.grid.size))
+    number = max(1, int(2e5 // model.grid.size))
     return best_time(one, repeat=repeat, number=number)
+
+
+def _policy_over_one_thread(model: PhaseFieldModel, pairs: int = 7) -> tuple[float, list[float]]:
+    """Median over alternated pairs of (time of a block of steps with the thread policy) /
+    (the same block with one thread): the throughput ratio under whatever load there is."""
+    dt = 1e-4
+    number = max(2, int(4e6 // model.grid.size))
+
+    def block() -> float:
+        t0 = time.perf_counter()
+        for _ in range(number):
+            model.step(dt)
+        return time.perf_counter() - t0
+
+    ratios = []
+    for k in range(pairs):
+        previous = numba.get_num_threads()
+        times = {}
+        for mode in ("policy", "one") if k % 2 == 0 else ("one", "policy"):
+            if mode == "one":
+                numba.set_num_threads(1)
+            try:
+                times[mode] = block()
+            finally:
+                numba.set_num_threads(previous)
+        ratios.append(times["policy"] / times["one"])
+    return float(np.median(ratios)), ratios
 
 
 def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
@@ -90,23 +121,27 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
     and the thread policy (:func:`pfdem.operators.parallel_threads`) against one thread.
 
     The floor counts the bytes the step must move at least: read η (2 phases), c and a_s,
-    write η¹ (2) and the source, i.e. 7 arrays of n² doubles, at the copy bandwidth measured
-    on an array of that same total size (so a grid that sits in cache gets the cache's
-    bandwidth, not main memory's).
+    write η¹ (2) and c¹ (no diffusive cell: the kernel writes c + Δs), i.e. 7 arrays of n²
+    doubles, at the copy bandwidth measured on an array of that same total size (so a grid
+    that sits in cache gets the cache's bandwidth, not main memory's). The step time is the
+    best of single steps (the policy's threads); ``in_cache_ms_scaled`` is the same step on a
+    128² grid (fits in L2) per phase-cell, times the cells: what the arithmetic alone costs.
+    The thread policy is timed against one thread in alternated blocks of steps
+    (:func:`_policy_over_one_thread`, median ratio).
     """
     n, phases = (256, 2) if quick else (512, 2)
     model = _coupled_model(n, phases)
-    policy_times, single_times = [], []
-    for _ in range(3):  # alternate: the thread policy, then one thread
-        policy_times.append(_fused_step_seconds(model, repeat=3))
-        previous = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            single_times.append(_fused_step_seconds(model, repeat=3))
-        finally:
-            numba.set_num_threads(previous)
-    t = min(policy_times)
-    threads_over_single = t / min(single_times)
+    load_before = os.getloadavg()
+    t = _fused_step_seconds(model, repeat=15)
+    threads_over_single, pair_ratios = _policy_over_one_thread(model, pairs=3 if quick else 7)
+    small = _coupled_model(128, phases)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        single = _fused_step_seconds(model, repeat=15)
+        in_cache = _fused_step_seconds(small, repeat=15) * (n / 128) ** 2
+    finally:
+        numba.set_num_threads(previous)
     moved = (2 * phases + 3) * n * n * 8
     bandwidth = copy_bandwidth_bytes_per_s(moved // 2)
     floor = moved / bandwidth
@@ -121,10 +156,15 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
         "target": AC_FLOOR_TARGET,
         "passed": bool(ratio <= AC_FLOOR_TARGET and threads_over_single <= THREADS_TARGET),
         "copy_bandwidth_GB_per_s": bandwidth / 1e9,
+        "one_thread_ms": 1e3 * single,
+        "in_cache_ms_scaled": 1e3 * in_cache,
+        "ns_per_phase_cell_one_thread": 1e9 * single / (phases * n * n),
         "threads_chosen": parallel_threads(n * n),
         "policy_over_one_thread": threads_over_single,
+        "policy_over_one_thread_pairs": pair_ratios,
         "policy_over_one_thread_target": THREADS_TARGET,
-        "load_average_1min": os.getloadavg()[0],
+        "load_average_before": list(load_before),
+        "load_average_after": list(os.getloadavg()),
     }
 
 
@@ -342,7 +382,7 @@ def growth_benchmark(quick: bool = False) -> dict[str, Any]:
     """
     ac_sizes = [64, 128, 256] if quick else [256, 512, 1024, 2048]
     lu_sizes = [64, 128, 256] if quick else [256, 512, 1024]
-    ac_ms = [1e3 * _fused_step_seconds(_coupled_model(n), repeat=3) for n in ac_sizes]
+    ac_ms = [1e3 * _fused_step_seconds(_coupled_model(n), repeat=7) for n in ac_sizes]
     lu_ms: list[float] = []
     lu_mib: list[float] = []
     for n in lu_sizes:

@@ -67,6 +67,129 @@ allen_cahn_rate_2d = numba.njit(parallel=True, cache=True)(allen_cahn_rate_2d_py
 allen_cahn_rate_2d_serial = numba.njit(cache=True)(allen_cahn_rate_2d_py)
 
 
+ABS_BITS = 0x7FFFFFFFFFFFFFFF
+"""Mask clearing the sign bit of an IEEE double: on the bit patterns of ``|x|``, integer order
+is the order of the values (NaN above +inf), and an integer max reduction vectorises where a
+float max without fast-math flags does not."""
+
+
+@numba.njit(cache=True, inline="always")
+def _edge_laplacian(
+    u: NDArray[np.float64],
+    up: NDArray[np.float64],
+    down: NDArray[np.float64],
+    j: int,
+    n1: int,
+    w_plus: float,
+    w_minus: float,
+    w_other: float,
+) -> float:
+    """∇²u at column ``j`` of a row ``u`` with rows ``up`` (i+1) and ``down`` (i-1), terms in
+    the order of :func:`pfdem.operators.laplacian_at_2d`; a missing row is ``u`` itself with
+    weight 0, a missing column is skipped."""
+    e = u[j]
+    acc = w_plus * (up[j] - e)
+    acc += w_minus * (down[j] - e)
+    if j + 1 < n1:
+        acc += w_other * (u[j + 1] - e)
+    if j > 0:
+        acc += w_other * (u[j - 1] - e)
+    return acc
+
+
+@numba.njit(cache=True)
+def _explicit_row(
+    u: NDArray[np.float64],
+    up: NDArray[np.float64],
+    down: NDArray[np.float64],
+    out: NDArray[np.float64],
+    source: NDArray[np.float64],
+    tilt6: NDArray[np.float64],
+    rate_bits: NDArray[np.int64],
+    w_plus: float,
+    w_minus: float,
+    w_other: float,
+    barrier_height: float,
+    kappa: float,
+    dt: float,
+    scale: float,
+) -> int:
+    """One phase on one row: r = κ∇²η - 2hη(1-η)(1-2η) - (6e_d)η(1-η), η¹ = η + Δt r,
+    ``source += scale r``; returns max |r| of the row as the bits of the double.
+
+    The interior columns run without branches (so the loop vectorises); the two edge columns
+    after it. ``rate_bits`` is a row of scratch (the rates' bit patterns)."""
+    n1 = u.size
+    rates = rate_bits.view(np.float64)
+    for j in range(1, n1 - 1):
+        e = u[j]
+        acc = w_plus * (up[j] - e)
+        acc += w_minus * (down[j] - e)
+        acc += w_other * (u[j + 1] - e)
+        acc += w_other * (u[j - 1] - e)
+        one_minus = 1.0 - e
+        well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
+        rate = kappa * acc - well - tilt6[j] * e * one_minus
+        out[j] = e + dt * rate
+        source[j] += scale * rate
+        rates[j] = rate
+    for edge in range(2 if n1 > 1 else 1):  # columns 0 and n1 - 1
+        j = edge * (n1 - 1)
+        e = u[j]
+        acc = _edge_laplacian(u, up, down, j, n1, w_plus, w_minus, w_other)
+        one_minus = 1.0 - e
+        well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
+        rate = kappa * acc - well - tilt6[j] * e * one_minus
+        out[j] = e + dt * rate
+        source[j] += scale * rate
+        rates[j] = rate
+    largest = 0
+    for j in range(n1):
+        largest = max(largest, rate_bits[j] & ABS_BITS)
+    return largest
+
+
+@numba.njit(cache=True)
+def _tilt_free_row(
+    u: NDArray[np.float64],
+    up: NDArray[np.float64],
+    down: NDArray[np.float64],
+    out: NDArray[np.float64],
+    source: NDArray[np.float64],
+    weight: NDArray[np.float64],
+    w_plus: float,
+    w_minus: float,
+    w_other: float,
+    barrier_height: float,
+    kappa: float,
+    dt: float,
+    scale: float,
+) -> None:
+    """One phase on one row of the semi-implicit step: r = κ∇²η - 2hη(1-η)(1-2η) (no tilt),
+    ``out`` = Δt r, ``source += scale r``, ``weight += 6η(1-η)``."""
+    n1 = u.size
+    for j in range(1, n1 - 1):
+        e = u[j]
+        acc = w_plus * (up[j] - e)
+        acc += w_minus * (down[j] - e)
+        acc += w_other * (u[j + 1] - e)
+        acc += w_other * (u[j - 1] - e)
+        one_minus = 1.0 - e
+        rate = kappa * acc - 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
+        out[j] = dt * rate
+        source[j] += scale * rate
+        weight[j] += 6.0 * e * one_minus
+    for edge in range(2 if n1 > 1 else 1):  # columns 0 and n1 - 1
+        j = edge * (n1 - 1)
+        e = u[j]
+        acc = _edge_laplacian(u, up, down, j, n1, w_plus, w_minus, w_other)
+        one_minus = 1.0 - e
+        rate = kappa * acc - 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
+        out[j] = dt * rate
+        source[j] += scale * rate
+        weight[j] += 6.0 * e * one_minus
+
+
 def fused_step_2d_py(
     eta: NDArray[np.float64],
     eta_next: NDArray[np.float64],
@@ -88,6 +211,8 @@ def fused_step_2d_py(
     reaction: NDArray[np.float64],
     rate_factor: NDArray[np.float64],
     row_max_rate: NDArray[np.float64],
+    c_next: NDArray[np.float64],
+    solute_update: bool,
 ) -> None:
     """One step of every phase in one pass (2D): tilt, rate, update and solute source.
 
@@ -98,52 +223,89 @@ def fused_step_2d_py(
 
     Semi-implicit (coupled tilt): writes the tilt-free part Δt(κ∇²η_j - 2hη_j(1-η_j)(1-2η_j))
     into ``eta_next``, k into ``rate_factor``, ``reaction`` = a = βΔt k Σ_j g_j and
-    ``source`` = -β Δt Σ_j (tilt-free r_j) + a a_s; :func:`finish_exchange` completes η.
+    ``source`` = -β Δt Σ_j (tilt-free r_j) + a a_s; :func:`finish_exchange_py` completes η.
+
+    ``solute_update`` (explicit only: for a solute without diffusive cells, hence without a
+    linear system): writes c¹ = c + source into ``c_next`` instead of the source.
+
+    Per row: 6e_d (or k) once for all phases into a row of scratch, then each phase's row
+    without branches in its interior (:func:`_explicit_row`, :func:`_tilt_free_row`); the
+    sums run phase by phase in the order of the formulas, so the result is that of the
+    per-cell formulas bit for bit (up to the sign of a zero).
     """
     n_phases, n0, n1 = eta.shape
     implicit = coupled and implicit_exchange
     scale = -beta * dt
     for i in numba.prange(n0):
-        largest = 0.0
-        for p in range(n_phases):
-            field = eta[p]
-            target = eta_next[p]
-            for j in range(n1):
-                k = 0.0
-                tilt = 0.0
-                if coupled:
-                    drive = solid_activity[i, j] - c[i, j]
-                    k = k_diss if drive > 0.0 else k_prec
-                    if not implicit:
-                        tilt = k * drive
-                else:
-                    tilt = prescribed_tilt[i, j]
-                e = field[i, j]
-                lap = laplacian_at_2d(field, i, j, n0, n1, w_plus, w_minus, w_other)
-                one_minus = 1.0 - e
-                well = 2.0 * barrier_height * e * one_minus * (1.0 - 2.0 * e)
-                rate = kappa * lap - well - tilt * 6.0 * e * one_minus
-                if p == 0:
-                    source[i, j] = scale * rate
-                else:
-                    source[i, j] += scale * rate
-                if implicit:
-                    target[i, j] = dt * rate
-                    weight = 6.0 * e * one_minus
-                    if p == 0:
-                        reaction[i, j] = weight
-                        rate_factor[i, j] = k
-                    else:
-                        reaction[i, j] += weight
-                else:
-                    target[i, j] = e + dt * rate
-                    largest = max(largest, abs(rate))
+        up = min(i + 1, n0 - 1)  # a missing neighbour row has weight 0 (zero flux)
+        down = max(i - 1, 0)
+        source_row = source[i]
+        for j in range(n1):
+            source_row[j] = 0.0
         if implicit:
+            weight = reaction[i]
+            factor = rate_factor[i]
             for j in range(n1):
-                a = beta * dt * rate_factor[i, j] * reaction[i, j]
-                reaction[i, j] = a
-                source[i, j] += a * solid_activity[i, j]
-        row_max_rate[i] = largest
+                drive = solid_activity[i, j] - c[i, j]
+                factor[j] = k_diss if drive > 0.0 else k_prec
+                weight[j] = 0.0
+            for p in range(n_phases):
+                field = eta[p]
+                _tilt_free_row(
+                    field[i],
+                    field[up],
+                    field[down],
+                    eta_next[p, i],
+                    source_row,
+                    weight,
+                    w_plus[i],
+                    w_minus[i],
+                    w_other,
+                    barrier_height,
+                    kappa,
+                    dt,
+                    scale,
+                )
+            for j in range(n1):
+                a = beta * dt * factor[j] * weight[j]
+                weight[j] = a
+                source_row[j] += a * solid_activity[i, j]
+            row_max_rate[i] = 0.0
+        else:
+            tilt6 = np.empty(n1)
+            if coupled:
+                for j in range(n1):
+                    drive = solid_activity[i, j] - c[i, j]
+                    tilt6[j] = (k_diss if drive > 0.0 else k_prec) * drive * 6.0
+            else:
+                for j in range(n1):
+                    tilt6[j] = prescribed_tilt[i, j] * 6.0
+            rate_bits = np.empty(n1, dtype=np.int64)
+            largest = 0
+            for p in range(n_phases):
+                field = eta[p]
+                bits = _explicit_row(
+                    field[i],
+                    field[up],
+                    field[down],
+                    eta_next[p, i],
+                    source_row,
+                    tilt6,
+                    rate_bits,
+                    w_plus[i],
+                    w_minus[i],
+                    w_other,
+                    barrier_height,
+                    kappa,
+                    dt,
+                    scale,
+                )
+                largest = max(largest, bits)
+            rate_bits[0] = largest
+            row_max_rate[i] = rate_bits.view(np.float64)[0]
+        if solute_update:
+            for j in range(n1):
+                c_next[i, j] = c[i, j] + source_row[j]
 
 
 def finish_exchange_py(

@@ -399,6 +399,9 @@ class PhaseFieldModel:
     ) -> None:
         p = self.params
         lap = self.laplacian
+        # no diffusive cell, no linear system: the kernel writes c¹ = c + Δs itself
+        solute_update = not implicit and self.diffusion.active_cells == 0
+        c_next = np.empty(self.grid.shape) if solute_update else self._source
         self._step_kernel(
             self.eta,
             self._eta_next,
@@ -420,6 +423,8 @@ class PhaseFieldModel:
             self._reaction,
             self._rate_factor,
             self._row_max_rate,
+            c_next,
+            solute_update,
         )
         if implicit:
             self.c = self.diffusion.step(self.c, dt, self._source, reaction=self._reaction)
@@ -436,7 +441,10 @@ class PhaseFieldModel:
             )
         else:
             self.last_max_rate = float(self._row_max_rate.max())
-            self.c = self.diffusion.step(self.c, dt, self._source)
+            if solute_update:
+                self.c = c_next
+            else:
+                self.c = self.diffusion.step(self.c, dt, self._source)
 
     # -- checkpoint support -----------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:

@@ -69,3 +69,21 @@ def test_imex_rows_against_pypde_state_both_errors_and_the_goal() -> None:
         assert row["goal"] == peers.IMEX_GOAL
         assert row["goal_met"] == (row["equal_error"] and row["ratio"] >= peers.IMEX_GOAL)
         assert math.isfinite(row["ratio"]) and row["ratio"] > 0
+
+
+def test_large_needs_a_peer_benchmark(capsys) -> None:
+    assert main(["bench", "--large", "--only", "dem_step"]) == 2
+    assert "--large applies to" in capsys.readouterr().err
+    assert bench.resolve_names(["peer_stiff_diffusion"], large=True) == ["peer_stiff_diffusion"]
+
+
+def test_stiff_diffusion_alone_reports_the_memory_floor(monkeypatch) -> None:
+    monkeypatch.setattr(peers, "import_peer", lambda name: None)
+    result = bench.run_benchmarks(["peer_stiff_diffusion"], quick=True, large=True)
+    report = result["benchmarks"]["peer_stiff_diffusion"]
+    assert report["large"] is True
+    for n in report["sizes"]:
+        floor = report["pfdem_floor"][str(n)]
+        assert floor["step_over_floor"] == pytest.approx(floor["step_s"] / floor["floor_step_s"])
+        assert floor["bytes_read_per_step"] > 0 and floor["copy_bandwidth_GB_per_s"] > 0
+    assert "not installed" in report["fipy"]["skipped"]
