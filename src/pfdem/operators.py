@@ -14,49 +14,25 @@
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator
-from contextlib import contextmanager
-
 import numba
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from pfdem.grid import Grid
+from pfdem.thread_policy import PARALLEL_MIN_CELLS, kernel_threads, parallel_threads
 
-PARALLEL_MIN_CELLS = 100_000
-"""Grids smaller than this run the serial kernels: thread start-up would cost more than it saves."""
-
-
-def parallel_threads(n_cells: int) -> int:
-    """Threads for a parallel kernel over ``n_cells``: 1 below :data:`PARALLEL_MIN_CELLS`,
-    else the cores not busy with other work (``cpu_count - load + 1``, the 1-minute load
-    average counting this process), at most numba's pool and at least 1.
-
-    On a loaded machine threads that wait for a core make the kernel slower than one thread
-    (2-3× measured with 2 cores shared by 5 processes); ``pfdem bench --only allen_cahn_step``
-    times this choice against one thread.
-    """
-    if n_cells < PARALLEL_MIN_CELLS:
-        return 1
-    cores = os.cpu_count() or 1
-    free = round(cores - os.getloadavg()[0]) + 1
-    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, free))
-
-
-@contextmanager
-def kernel_threads(n_cells: int) -> Iterator[int]:
-    """Run the block's numba kernels with :func:`parallel_threads` threads, then restore."""
-    previous = numba.get_num_threads()
-    chosen = min(parallel_threads(n_cells), previous) if n_cells >= PARALLEL_MIN_CELLS else 1
-    if chosen != previous:
-        numba.set_num_threads(chosen)
-    try:
-        yield chosen
-    finally:
-        if chosen != previous:
-            numba.set_num_threads(previous)
+__all__ = [
+    "FACE_MEANS",
+    "PARALLEL_MIN_CELLS",
+    "Laplacian",
+    "arithmetic_mean",
+    "diffusion_matrix",
+    "harmonic_mean",
+    "kernel_threads",
+    "laplacian_at_2d",
+    "parallel_threads",
+]
 
 
 @numba.njit(cache=True)

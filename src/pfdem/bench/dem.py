@@ -27,6 +27,8 @@ __all__ = ["dem_benchmark", "lattice_packing"]
 
 TARGET_MS_AT_300 = 1.0
 MAX_GROWTH_EXPONENT = 1.2  # "near-linear"
+THREADS_TARGET = 1.1
+"""The thread policy's step time / one thread's allowed (never slower, within timing noise)."""
 
 
 def lattice_packing(
@@ -73,6 +75,29 @@ def _time_steps(system: DEMSystem, n_steps: int, repeats: int = 3) -> float:
     return best
 
 
+def policy_over_one_thread(
+    system: DEMSystem, n_steps: int, pairs: int = 5
+) -> tuple[float, list[float]]:
+    """Median over alternated pairs of the wall time of ``n_steps`` steps with the thread
+    policy (:func:`pfdem.thread_policy.parallel_threads`) over the same with one thread."""
+    system.run(5)
+    ratios = []
+    for k in range(pairs):
+        times = {}
+        for mode in ("policy", "one") if k % 2 == 0 else ("one", "policy"):
+            previous = numba.get_num_threads()
+            if mode == "one":
+                numba.set_num_threads(1)
+            try:
+                t0 = time.perf_counter()
+                system.run(n_steps)
+                times[mode] = time.perf_counter() - t0
+            finally:
+                numba.set_num_threads(previous)
+        ratios.append(times["policy"] / times["one"])
+    return float(np.median(ratios)), ratios
+
+
 def dem_benchmark(quick: bool = False) -> dict[str, Any]:
     """Milliseconds per DEM step for 30, 300 and 3000 grains of 30 vertices.
 
@@ -86,7 +111,9 @@ def dem_benchmark(quick: bool = False) -> dict[str, Any]:
     dict
         JSON-able: ``n_grains``, ``ms_per_step``, ``contacts_per_grain``, ``growth_exponent``
         (least-squares slope of log ms vs log n), ``ms_per_step_at_300``, ``target_ms_at_300``,
-        ``passed`` (target met and exponent <= 1.2; None in quick mode), ``threads``, and the
+        ``passed`` (target met, exponent <= 1.2 and the thread policy at most 1.1 × one
+        thread's time; None in quick mode), ``threads``, ``policy_over_one_thread`` (median
+        over alternated pairs of blocks of steps, per size of ``policy_grains``) and the
         1-minute load average before and after (other processes on the machine slow it down).
     """
     counts = [10, 30, 100] if quick else [30, 300, 3000]
@@ -99,10 +126,21 @@ def dem_benchmark(quick: bool = False) -> dict[str, Any]:
         contacts.append(len(system.contacts(with_polygons=False)) / n)
     slope = float(np.polyfit(np.log(counts), np.log(ms), 1)[0])
     at_300 = ms[counts.index(300)] if 300 in counts else None
+    policy_grains = [100] if quick else [300, 3000]
+    policy: dict[str, Any] = {}
+    for n, k in zip(policy_grains, [30] if quick else [100, 20], strict=True):
+        system = lattice_packing(n)
+        median, ratios = policy_over_one_thread(system, k, pairs=2 if quick else 5)
+        policy[str(n)] = {"median": median, "pairs": ratios}
+    worst_policy = max(entry["median"] for entry in policy.values())
     passed = (
         None
         if at_300 is None
-        else bool(at_300 <= TARGET_MS_AT_300 and slope <= MAX_GROWTH_EXPONENT)
+        else bool(
+            at_300 <= TARGET_MS_AT_300
+            and slope <= MAX_GROWTH_EXPONENT
+            and worst_policy <= THREADS_TARGET
+        )
     )
     return {
         "value": at_300 if at_300 is not None else ms[-1],
@@ -124,6 +162,9 @@ def dem_benchmark(quick: bool = False) -> dict[str, Any]:
         "max_growth_exponent": MAX_GROWTH_EXPONENT,
         "passed": passed,
         "threads": int(numba.get_num_threads()),
+        "policy_grains": policy_grains,
+        "policy_over_one_thread": policy,
+        "policy_over_one_thread_target": THREADS_TARGET,
         "cpu_count": os.cpu_count(),
         "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "quick": quick,

@@ -19,7 +19,7 @@ import numba
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from pfdem.bench.timing import best_time, copy_bandwidth_bytes_per_s
+from pfdem.bench.timing import best_time, copy_bandwidth_bytes_per_s, flop_rate_per_s
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
 from pfdem.grid import Grid
@@ -44,6 +44,16 @@ DRIFT_TARGET = 1e-10
 
 THREADS_TARGET = 1.1
 """The thread policy's step time / one thread's allowed (never slower, within timing noise)."""
+
+FLOPS_PER_PHASE_CELL = 26
+"""Floating-point operations of the explicit fused step per phase and cell (interior):
+Laplacian 11 (4 differences, 4 weights, 3 sums), κ∇² 1, 1 - η 1, the double well 5, the tilt
+term 2 (6e_d precomputed per cell), the rate's 2 differences, η + Δt r 2, the source's
+scale and sum 2."""
+
+FLOPS_PER_CELL = 5
+"""Per cell, shared by the phases: u = a_s - c, the branch-free choice of k, k u, 6 k u, and
+c + Δs."""
 
 AC_GROWTH_TARGET = 1.2
 """Largest fitted exponent of the Allen-Cahn step cost against the cell count."""
@@ -126,8 +136,10 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
     that sits in cache gets the cache's bandwidth, not main memory's). The step time is the
     best of single steps (the policy's threads); ``in_cache_ms_scaled`` is the same step on a
     128² grid (fits in L2) per phase-cell, times the cells: what the arithmetic alone costs.
-    The thread policy is timed against one thread in alternated blocks of steps
-    (:func:`_policy_over_one_thread`, median ratio).
+    The arithmetic floor is the step's floating-point operations (:data:`FLOPS_PER_PHASE_CELL`,
+    :data:`FLOPS_PER_CELL`) at one core's measured multiply-add rate
+    (:func:`pfdem.bench.timing.flop_rate_per_s`). The thread policy is timed against one
+    thread in alternated blocks of steps (:func:`_policy_over_one_thread`, median ratio).
     """
     n, phases = (256, 2) if quick else (512, 2)
     model = _coupled_model(n, phases)
@@ -146,6 +158,8 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
     bandwidth = copy_bandwidth_bytes_per_s(moved // 2)
     floor = moved / bandwidth
     ratio = t / floor
+    flops = (FLOPS_PER_PHASE_CELL * phases + FLOPS_PER_CELL) * n * n
+    flop_rate = flop_rate_per_s()
     return {
         "grid": f"{n}x{n}, {phases} phases, coupled tilt",
         "value": 1e3 * t,
@@ -159,6 +173,9 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
         "one_thread_ms": 1e3 * single,
         "in_cache_ms_scaled": 1e3 * in_cache,
         "ns_per_phase_cell_one_thread": 1e9 * single / (phases * n * n),
+        "flops_per_step": flops,
+        "flop_rate_GFLOP_per_s_one_core": flop_rate / 1e9,
+        "arithmetic_floor_ms_one_core": 1e3 * flops / flop_rate,
         "threads_chosen": parallel_threads(n * n),
         "policy_over_one_thread": threads_over_single,
         "policy_over_one_thread_pairs": pair_ratios,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 
@@ -32,3 +33,40 @@ def copy_bandwidth_bytes_per_s(n_bytes: int = 64 * 2**20) -> float:
     np.copyto(dst, src)
     t = best_time(lambda: np.copyto(dst, src), repeat=5, number=number)
     return 2.0 * src.nbytes / t
+
+
+def _polynomial_py(x: np.ndarray, out: np.ndarray, sweeps: int) -> None:
+    for _ in range(sweeps):
+        for n in range(x.size):
+            v = x[n]
+            p = 0.5 * v + 0.25
+            p = p * v + 0.125
+            p = p * v + 0.0625
+            p = p * v + 0.03125
+            p = p * v + 0.015625
+            p = p * v + 0.0078125
+            p = p * v + 0.00390625
+            p = p * v + 0.001953125
+            out[n] += p
+
+
+_polynomial = numba.njit(cache=True)(_polynomial_py)
+
+POLYNOMIAL_FLOPS = 17
+"""Floating-point operations per element and sweep of the flop-rate loop (8 multiplies,
+8 adds of Horner's rule, 1 add into the output)."""
+
+
+def flop_rate_per_s(elements: int = 2048, sweeps: int = 2000) -> float:
+    """One core's rate of dependent multiply-add work on data in L1 cache [flop/s].
+
+    A degree-8 polynomial by Horner's rule per element of a 16 KiB array (the loop
+    vectorises across elements, separate multiplies and adds as in the Allen-Cahn kernels:
+    no fast-math contraction), best of 5: the arithmetic ceiling a compute-bound kernel of
+    this code meets, against which a kernel's flops per cell are compared.
+    """
+    x = np.linspace(0.1, 0.9, elements)
+    out = np.zeros(elements)
+    _polynomial(x, out, 1)
+    t = best_time(lambda: _polynomial(x, out, sweeps), repeat=5)
+    return POLYNOMIAL_FLOPS * elements * sweeps / t

@@ -2,7 +2,8 @@
 
 For each candidate pair (i, j) the stage finds the overlap regions (:mod:`pfdem.dem.regions`)
 and returns one row per region: the body pair, a contact key and the region's geometry. Pass 1
-(threads above :data:`PARALLEL_THRESHOLD` pairs) keeps the single region of each pair, which is
+(threads above :data:`PARALLEL_THRESHOLD` pairs, as many as
+:func:`pfdem.thread_policy.parallel_threads` allows) keeps the single region of each pair, which is
 all a pair of convex bodies can have; pass 2 recomputes, serially, only the pairs with several
 regions and assembles the rows in key order.
 """
@@ -15,6 +16,7 @@ from numpy.typing import NDArray
 
 from pfdem.dem.clip import clip_convex
 from pfdem.dem.regions import pair_regions, part_sums, region_scratch
+from pfdem.thread_policy import kernel_threads
 
 __all__ = ["PARALLEL_THRESHOLD", "pair_overlaps"]
 
@@ -237,11 +239,13 @@ def pair_overlaps(
     geometry : ndarray, shape (m, 6)
         [A, ∫x dA, ∫y dA, S_x, S_y, M] of each region (m², m³, m³, m, m, m²).
     """
-    n_chunks = min(pairs.shape[0], 4 * nb.get_num_threads())
-    return _stage(
-        pairs, vx, vy, piece_start, piece_cx, piece_cy, piece_r, edge_neighbor,
-        body_piece_start, int(code_stride), position, int(capacity), n_chunks,
-    )  # fmt: skip
+    with kernel_threads(pairs.shape[0], PARALLEL_THRESHOLD + 1) as threads:
+        n_chunks = min(pairs.shape[0], 4 * threads)
+        return _stage(
+            pairs, vx, vy, piece_start, piece_cx, piece_cy, piece_r, edge_neighbor,
+            body_piece_start, int(code_stride), position, int(capacity), n_chunks,
+            threads > 1,
+        )  # fmt: skip
 
 
 @nb.njit(cache=True)
@@ -259,8 +263,9 @@ def _stage(
     position: FloatArray,
     capacity: int,
     n_chunks: int,
+    parallel: bool,
 ) -> tuple[IntArray, IntArray, FloatArray]:
-    if pairs.shape[0] > PARALLEL_THRESHOLD:
+    if parallel:
         count, first = _first_pass(
             pairs, vx, vy, piece_start, piece_cx, piece_cy, piece_r, edge_neighbor,
             body_piece_start, code_stride, position, capacity, n_chunks,

@@ -155,20 +155,12 @@ class PhaseFieldModel:
             else kernels.allen_cahn_rate_2d_serial
         )
         self._parallel = grid.size >= PARALLEL_MIN_CELLS
-        self._step_kernel = (
-            kernels.fused_step_2d if self._parallel else kernels.fused_step_2d_serial
-        )
         self._rate = np.empty_like(self.eta)
         self._eta_next = np.empty_like(self.eta)
         self._source = np.empty(grid.shape)
         self._reaction = np.zeros(grid.shape)
         self._rate_factor = np.zeros(grid.shape)
         self._row_max_rate = np.empty(grid.shape[0])
-        self._finish_kernel = (
-            kernels.finish_exchange
-            if grid.size >= PARALLEL_MIN_CELLS
-            else kernels.finish_exchange_serial
-        )
         rho = self.laplacian.spectral_radius_bound
         self._rho = rho
         dt_ref = explicit_step_limit(rho, params.kappa, params.barrier_height, stability_safety)
@@ -383,10 +375,11 @@ class PhaseFieldModel:
             self._eta_next = np.empty_like(self.eta)
         implicit = self._implicit_exchange
         if not self._parallel:  # serial kernels: no thread count to set
-            self._run_fused_kernels(dt, implicit, coupled, activity, prescribed)
+            self._run_fused_kernels(dt, implicit, coupled, activity, prescribed, False)
         else:
-            with kernel_threads(self.grid.size):
-                self._run_fused_kernels(dt, implicit, coupled, activity, prescribed)
+            with kernel_threads(self.grid.size) as threads:
+                # one thread chosen (a loaded machine): the serial kernels, no parallel region
+                self._run_fused_kernels(dt, implicit, coupled, activity, prescribed, threads > 1)
         self.eta, self._eta_next = self._eta_next, self.eta
 
     def _run_fused_kernels(
@@ -396,13 +389,15 @@ class PhaseFieldModel:
         coupled: bool,
         activity: NDArray[np.float64],
         prescribed: NDArray[np.float64],
+        parallel: bool,
     ) -> None:
         p = self.params
         lap = self.laplacian
+        step_kernel = kernels.fused_step_2d if parallel else kernels.fused_step_2d_serial
         # no diffusive cell, no linear system: the kernel writes c¹ = c + Δs itself
         solute_update = not implicit and self.diffusion.active_cells == 0
         c_next = np.empty(self.grid.shape) if solute_update else self._source
-        self._step_kernel(
+        step_kernel(
             self.eta,
             self._eta_next,
             np.ascontiguousarray(self.c, dtype=float),
@@ -430,7 +425,7 @@ class PhaseFieldModel:
             self.c = self.diffusion.step(self.c, dt, self._source, reaction=self._reaction)
             n_phases = self.eta.shape[0]
             self.last_max_rate = float(
-                self._finish_kernel(
+                (kernels.finish_exchange if parallel else kernels.finish_exchange_serial)(
                     self.eta.reshape(n_phases, -1),
                     self._eta_next.reshape(n_phases, -1),
                     np.ascontiguousarray(self.c, dtype=float).ravel(),

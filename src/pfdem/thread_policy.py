@@ -1,0 +1,137 @@
+"""Threads of the parallel numba kernels: from the size of the work and the cores that other
+processes leave free.
+
+On a shared machine threads that wait for a core make a parallel kernel slower than one thread
+(2-3× measured with 2 cores shared by 5 processes: every parallel region waits for its slowest
+thread). The policy therefore runs a kernel serially below a size threshold (thread start-up
+costs more than it saves) and above it with the cores the *other* processes leave free.
+
+Free cores are measured, where ``/proc/stat`` exists (Linux), as ``cores - (busy - own) / Δt``
+over the last interval of at least :data:`SAMPLE_INTERVAL_S`: ``busy`` the machine's busy CPU
+time (user, nice, system, irq, softirq, steal), ``own`` this process's CPU time
+(``os.times``), so this process's own threads never count against it. The 1-minute load
+average cannot tell them apart: it counts this process's runnable threads too, so a process
+running two threads alone on two cores reads a load of 2 and the estimate ``cores - load + 1``
+drops it to one thread a minute later, and back when the load has decayed. That estimate is the
+fallback before the first interval, after a pause longer than :data:`STALE_AFTER_S`, and where
+``/proc/stat`` does not exist.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numba
+
+PARALLEL_MIN_CELLS = 100_000
+"""Grids smaller than this run the serial kernels: thread start-up would cost more than it saves."""
+
+SAMPLE_INTERVAL_S = 0.5
+"""``/proc/stat`` is read at most this often; the estimate is that of the last interval."""
+
+STALE_AFTER_S = 10.0
+"""A sample older than this is not used (the load it measured is history)."""
+
+SPARE_CORE_MARGIN = 0.25
+"""Threads are ``floor(free + margin)``: on two cores, two threads only while the other
+processes use at most a quarter of a core."""
+
+_PROC_STAT = "/proc/stat"
+
+
+def _busy_cpu_seconds() -> float | None:
+    """Busy CPU time of the whole machine [s] (all cores), or None without ``/proc/stat``."""
+    try:
+        with open(_PROC_STAT, encoding="ascii") as stat:
+            fields = stat.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != "cpu" or len(fields) < 9:
+        return None
+    # user nice system idle iowait irq softirq steal: all but idle and iowait are busy
+    ticks = [int(v) for v in fields[1:9]]
+    busy = ticks[0] + ticks[1] + ticks[2] + ticks[5] + ticks[6] + ticks[7]
+    return busy / os.sysconf("SC_CLK_TCK")
+
+
+def _own_cpu_seconds() -> float:
+    times = os.times()
+    return times.user + times.system
+
+
+class OtherProcessLoad:
+    """Cores used by other processes over the last interval (see the module docstring).
+
+    Calling it returns the estimate in cores, or None while none is available (no
+    ``/proc/stat``, no recent sample). Cheap between samples (one clock read).
+    """
+
+    def __init__(self) -> None:
+        self._sample: tuple[float, float, float] | None = None
+        self._estimate: float | None = None
+
+    def __call__(self) -> float | None:
+        now = time.monotonic()
+        sample = self._sample
+        if sample is not None and now - sample[0] < SAMPLE_INTERVAL_S:
+            return self._estimate
+        busy = _busy_cpu_seconds()
+        if busy is None:
+            return None
+        own = _own_cpu_seconds()
+        if sample is not None and now - sample[0] <= STALE_AFTER_S:
+            span = now - sample[0]
+            self._estimate = max(0.0, ((busy - sample[1]) - (own - sample[2])) / span)
+        else:
+            self._estimate = None
+        self._sample = (now, busy, own)
+        return self._estimate
+
+
+other_process_load = OtherProcessLoad()
+"""The process-wide estimator used by :func:`parallel_threads`."""
+
+
+def free_cores() -> float:
+    """Cores not used by other processes: measured (``/proc/stat``), else from the 1-minute
+    load average, which counts this process's running thread (``cpu_count - load + 1``)."""
+    cores = os.cpu_count() or 1
+    others = other_process_load()
+    if others is None:
+        return float(cores - os.getloadavg()[0] + 1.0)
+    return cores - others
+
+
+def parallel_threads(n_items: int, min_items: int = PARALLEL_MIN_CELLS) -> int:
+    """Threads for a parallel kernel over ``n_items`` (cells, contact pairs): 1 below
+    ``min_items``, else ``floor(free + SPARE_CORE_MARGIN)`` of :func:`free_cores`, at most
+    numba's pool and the core count and at least 1.
+
+    ``pfdem bench --only allen_cahn_step`` and ``--only dem_step`` time this choice against
+    one thread.
+    """
+    if n_items < min_items:
+        return 1
+    cores = os.cpu_count() or 1
+    free = math.floor(free_cores() + SPARE_CORE_MARGIN)
+    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, free))
+
+
+@contextmanager
+def kernel_threads(n_items: int, min_items: int = PARALLEL_MIN_CELLS) -> Iterator[int]:
+    """Run the block's numba kernels with :func:`parallel_threads` threads (never more than
+    numba's current setting), then restore; yields the count, so a caller can pick a serial
+    kernel when it is 1."""
+    previous = numba.get_num_threads()
+    chosen = min(parallel_threads(n_items, min_items), previous)
+    if chosen != previous:
+        numba.set_num_threads(chosen)
+    try:
+        yield chosen
+    finally:
+        if chosen != previous:
+            numba.set_num_threads(previous)

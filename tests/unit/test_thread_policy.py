@@ -1,0 +1,88 @@
+"""Thread policy: serial below the size threshold, else the cores other processes leave free."""
+
+from __future__ import annotations
+
+import numba
+import pytest
+
+from pfdem import thread_policy as tp
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.fixture
+def fake_machine(monkeypatch):
+    """A 2-core machine whose busy time and this process's CPU time the test sets."""
+    clock = _Clock()
+    state = {"busy": 0.0, "own": 0.0}
+    monkeypatch.setattr(tp.time, "monotonic", clock)
+    monkeypatch.setattr(tp, "_busy_cpu_seconds", lambda: state["busy"])
+    monkeypatch.setattr(tp, "_own_cpu_seconds", lambda: state["own"])
+    monkeypatch.setattr(tp.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(tp.os, "getloadavg", lambda: (5.0, 5.0, 5.0))
+    monkeypatch.setattr(tp, "other_process_load", tp.OtherProcessLoad())
+    monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 2)
+
+    def advance(seconds: float, busy_cores: float, own_cores: float) -> None:
+        clock.now += seconds
+        state["busy"] += seconds * busy_cores
+        state["own"] += seconds * own_cores
+
+    return advance
+
+
+def test_small_work_is_serial():
+    assert tp.parallel_threads(tp.PARALLEL_MIN_CELLS - 1) == 1
+    assert tp.parallel_threads(10, min_items=11) == 1
+
+
+def test_own_threads_do_not_count_as_load(fake_machine):
+    """Alone on the machine with two busy threads: both cores stay ours (the load average,
+    5 here, would have given one thread)."""
+    assert tp.parallel_threads(10**6) == 1  # no interval measured yet: load-average fallback
+    fake_machine(1.0, busy_cores=2.0, own_cores=2.0)
+    assert tp.other_process_load() == pytest.approx(0.0)
+    assert tp.parallel_threads(10**6) == 2
+
+
+@pytest.mark.parametrize(
+    ("others", "own", "threads"),
+    [(0.0, 1.0, 2), (0.2, 1.0, 2), (0.3, 1.0, 1), (1.0, 1.0, 1), (1.9, 0.1, 1)],
+)
+def test_other_processes_take_cores(fake_machine, others, own, threads):
+    """Under load this process gets less than a core; what the others use is what counts."""
+    tp.other_process_load()
+    fake_machine(1.0, busy_cores=others + own, own_cores=own)
+    assert tp.other_process_load() == pytest.approx(others)
+    assert tp.parallel_threads(10**6) == threads
+
+
+def test_estimate_is_kept_between_samples_and_dropped_when_stale(fake_machine):
+    tp.other_process_load()
+    fake_machine(1.0, busy_cores=2.0, own_cores=1.0)
+    assert tp.other_process_load() == pytest.approx(1.0)
+    fake_machine(0.1, busy_cores=0.0, own_cores=0.0)  # within the interval: same estimate
+    assert tp.other_process_load() == pytest.approx(1.0)
+    fake_machine(tp.STALE_AFTER_S + 1.0, busy_cores=0.0, own_cores=0.0)
+    assert tp.other_process_load() is None  # history: back to the load average
+    assert tp.free_cores() == pytest.approx(2 - 5.0 + 1)
+
+
+def test_no_proc_stat_falls_back_to_the_load_average(monkeypatch):
+    monkeypatch.setattr(tp, "_PROC_STAT", "/nonexistent/stat")
+    assert tp._busy_cpu_seconds() is None
+    estimator = tp.OtherProcessLoad()
+    assert estimator() is None
+
+
+def test_kernel_threads_restores_the_pool(fake_machine):
+    previous = numba.get_num_threads()
+    with tp.kernel_threads(10) as threads:
+        assert threads == 1 == numba.get_num_threads()
+    assert numba.get_num_threads() == previous
