@@ -248,21 +248,31 @@ def stiff_floor(n: int) -> dict[str, Any]:
     }
 
 
-def stiff_diffusion_comparison(quick: bool = False, large: bool = False) -> dict[str, Any]:
+def stiff_diffusion_comparison(
+    quick: bool = False,
+    large: bool = False,
+    sizes: list[int] | None = None,
+    peer_names: tuple[str, ...] = ("fipy", "py-pde"),
+) -> dict[str, Any]:
     """100 implicit steps on the packing map: max difference, then ``t_peer/t_pfdem``.
 
     Each size also gets pfdem's step time against its memory floor (:func:`stiff_floor`,
     under ``pfdem_floor``; the runs' times include assembling and factorising once). Sizes
     above :data:`LARGE_SIZES` are skipped unless ``large``; then they run one pair
-    (:func:`_one_pair`), the difference taken from that pair's solutions.
+    (:func:`_one_pair`), the difference taken from that pair's solutions. ``sizes`` and
+    ``peer_names`` select rows (e.g. only the large ones: ``sizes=[1024],
+    peer_names=("fipy",)``).
     """
     from pfdem.bench import peer_models as pm
 
-    sizes = [32, 64] if quick else [256, 512, 1024]
+    if sizes is None:
+        sizes = [32, 64] if quick else [256, 512, 1024]
     steps = 5 if quick else 100
     out: dict[str, Any] = {"sizes": sizes, "steps": steps, "dt": 1.0, "large": large}
     out["pfdem_floor"] = {str(n): stiff_floor(n) for n in sizes}
-    for name, runner in (("fipy", pm.stiff_fipy), ("py-pde", pm.stiff_pypde)):
+    runners = {"fipy": pm.stiff_fipy, "py-pde": pm.stiff_pypde}
+    for name in peer_names:
+        runner = runners[name]
         module = import_peer(name)
         if module is None:
             out[name] = _skipped(name)
