@@ -11,11 +11,11 @@ Three comparisons, each reported as ratios ``t_peer / t_pfdem`` (above 1: pfdem 
    11, ``t_py-pde / t_pfdem`` ≥ :data:`IMEX_GOAL`, stated per resolution.
 2. ``peer_stiff_diffusion`` — 100 implicit steps (Δt = 1) on the stiff packing map
    (:func:`pfdem.bench.phasefield.packing_map`: κ_c = 0 in grains, 1 in the film, 100 in
-   the pore) at 256², 512², 1024²; the max difference of the solutions is stated first, and
-   pfdem's memory floor (its factor read once per step at the same-size copy rate) beside its
-   time. FiPy at 1024² and py-pde at 512² and 1024² take minutes per run: they run only with
-   ``--large`` (one alternated pair each); ``pfdem bench --only peer_stiff_diffusion
-   [--large]`` runs this comparison alone.
+   the pore) at 256², 512², 1024²; the max difference of the solutions is stated first.
+   pfdem's step is stated against its memory floor (the factor read once per step at the
+   same-size copy rate). FiPy at 1024² and py-pde at 512² and 1024² take minutes per run:
+   they run only with ``--large`` (one alternated pair each); ``pfdem bench --only
+   peer_stiff_diffusion [--large]`` runs this comparison alone.
 3. ``peer_coupled`` — the coupled Allen-Cahn + solute equations of the indentation test on
    its default grid (plane geometry, maps frozen: see :mod:`pfdem.bench.peer_models`),
    the front rate of every code stated against pfdem's.
