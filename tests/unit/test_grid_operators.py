@@ -73,18 +73,20 @@ def test_bad_grids_rejected():
 
 
 def test_thread_policy_serial_below_threshold_and_restores(monkeypatch):
+    """The policy as operators re-exports it (details: tests/unit/test_thread_policy.py)."""
     import numba
 
-    from pfdem import operators
+    from pfdem import operators, thread_policy
 
     assert operators.parallel_threads(operators.PARALLEL_MIN_CELLS - 1) == 1
-    monkeypatch.setattr(operators.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    cores = thread_policy.os.cpu_count() or 1
+    monkeypatch.setattr(thread_policy, "other_process_load", lambda: float(cores))
     assert operators.parallel_threads(10**7) == 1  # a saturated machine: one thread
-    monkeypatch.setattr(operators.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(thread_policy, "other_process_load", lambda: 0.0)
     idle = operators.parallel_threads(10**7)
-    assert 1 <= idle <= numba.config.NUMBA_NUM_THREADS
+    assert idle == min(cores, numba.config.NUMBA_NUM_THREADS)
     before = numba.get_num_threads()
-    monkeypatch.setattr(operators.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    monkeypatch.setattr(thread_policy, "other_process_load", lambda: float(cores))
     with operators.kernel_threads(10**7) as chosen:
         assert chosen == 1 == numba.get_num_threads()
     assert numba.get_num_threads() == before
