@@ -135,7 +135,8 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
     doubles, at the copy bandwidth measured on an array of that same total size (so a grid
     that sits in cache gets the cache's bandwidth, not main memory's). The step time is the
     best of single steps (the policy's threads); ``in_cache_ms_scaled`` is the same step on a
-    128² grid (fits in L2) per phase-cell, times the cells: what the arithmetic alone costs.
+    128² grid (fits in L2) per phase-cell, times the cells: the cost without main memory (an
+    upper bound: the small step's fixed Python overhead, tens of µs, is scaled with it).
     The arithmetic floor is the step's floating-point operations (:data:`FLOPS_PER_PHASE_CELL`,
     :data:`FLOPS_PER_CELL`) at one core's measured multiply-add rate
     (:func:`pfdem.bench.timing.flop_rate_per_s`). The thread policy is timed against one
