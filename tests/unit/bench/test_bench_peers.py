@@ -79,3 +79,21 @@ def test_samples_of_several_runs_are_reported_per_run() -> None:
     timing = {"ratio": 2.0, "ratios": [1.5, 2.0], "pfdem_best_s": 0.08, "spread": 0.1}
     per_run = peers._per_run(timing, 4)
     assert per_run == {"ratio": 8.0, "ratios": [6.0, 8.0], "pfdem_best_s": 0.02, "spread": 0.1}
+
+
+def test_large_needs_a_peer_benchmark(capsys) -> None:
+    assert main(["bench", "--large", "--only", "dem_step"]) == 2
+    assert "--large applies to" in capsys.readouterr().err
+    assert bench.resolve_names(["peer_stiff_diffusion"], large=True) == ["peer_stiff_diffusion"]
+
+
+def test_stiff_diffusion_alone_reports_the_memory_floor(monkeypatch) -> None:
+    monkeypatch.setattr(peers, "import_peer", lambda name: None)
+    result = bench.run_benchmarks(["peer_stiff_diffusion"], quick=True, large=True)
+    report = result["benchmarks"]["peer_stiff_diffusion"]
+    assert report["large"] is True
+    for n in report["sizes"]:
+        floor = report["pfdem_floor"][str(n)]
+        assert floor["step_over_floor"] == pytest.approx(floor["step_s"] / floor["floor_step_s"])
+        assert floor["bytes_read_per_step"] > 0 and floor["copy_bandwidth_GB_per_s"] > 0
+    assert "not installed" in report["fipy"]["skipped"]
