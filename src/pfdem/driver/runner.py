@@ -29,9 +29,9 @@ from pfdem.driver.simulation import Simulation
 from pfdem.io.lock import RunFolderError, RunFolderLock
 from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
 from pfdem.operators import free_cores
-from pfdem.thread_policy import SPARE_CORE_MARGIN
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
+from pfdem.thread_policy import SPARE_CORE_MARGIN
 
 if TYPE_CHECKING:
     from pfdem.plots.figure_process import FigureProcess
@@ -95,9 +95,7 @@ def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | N
     policy's margin, as for two kernel threads; on a loaded machine the child would only
     compete with the run for a core and add its own start-up).
     """
-    if not (figures_in_child and config.output.figures) or (
-        free_cores() + SPARE_CORE_MARGIN < 2
-    ):
+    if not (figures_in_child and config.output.figures) or (free_cores() + SPARE_CORE_MARGIN < 2):
         return None
     from pfdem.plots.figure_process import FigureProcess
 
