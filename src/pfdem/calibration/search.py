@@ -32,6 +32,8 @@ from pfdem.scenarios.indentation.scenario import DIFFUSION_LIMITED
 if TYPE_CHECKING:
     from numpy.typing import NDArray
 
+    from pfdem.campaigns.executors import Executor
+
 log = logging.getLogger(__name__)
 
 BASE_CONFIG = "base_indentation.toml"
@@ -141,44 +143,72 @@ class Calibrator:
         self.overrides = list(overrides)
         self.points: list[SimulatedPoint] = []
 
-    def simulate(self, kappa_w: float, k_diss: float, pressure: float) -> SimulatedPoint:
+    def _overrides(self, kappa_w: float, k_diss: float, pressure: float) -> list[str]:
+        return [
+            *self.overrides,
+            f"indentation.diffusivity_times_width_m3_per_s={kappa_w!r}",
+            f"chemistry.k_diss={k_diss!r}",
+            f"indentation.pressure_pa={pressure!r}",
+            "output.figures=false",
+            "output.vtk=false",
+        ]
+
+    def _folder(self, kappa_w: float, k_diss: float, pressure: float) -> Path:
+        return self.out / "runs" / f"kw={kappa_w:.4e}_kdiss={k_diss:.4g}_P={pressure:.4g}"
+
+    def _known(self, kappa_w: float, k_diss: float, pressure: float) -> SimulatedPoint | None:
         for p in self.points:
             if (p.kappa_w_m3_per_s, p.k_diss, p.pressure_pa) == (kappa_w, k_diss, pressure):
                 return p
-        name = f"kw={kappa_w:.4e}_kdiss={k_diss:.4g}_P={pressure:.4g}"
-        result = run(
-            self.base,
-            self.out / "runs" / name,
-            [
-                *self.overrides,
-                f"indentation.diffusivity_times_width_m3_per_s={kappa_w!r}",
-                f"chemistry.k_diss={k_diss!r}",
-                f"indentation.pressure_pa={pressure!r}",
-                "output.figures=false",
-                "output.vtk=false",
-            ],
-            force=True,  # the calibration owns its runs/ folder
-            progress=False,
-        )
-        point = SimulatedPoint(
-            kappa_w,
-            k_diss,
-            pressure,
-            float(result.summary["rate_m_per_s"]),
-            float(result.summary["sat_film_mean"]),
-            str(result.out_dir),
-        )
-        log.info(
-            "run %d: κw=%.3e k_diss=%.3g P=%.3g MPa: rate %.3e m/s, sat_film %.2f",
-            len(self.points) + 1,
-            kappa_w,
-            k_diss,
-            pressure / 1e6,
-            point.rate_m_per_s,
-            point.sat_film_mean,
-        )
-        self.points.append(point)
-        return point
+        return None
+
+    def simulate(self, kappa_w: float, k_diss: float, pressure: float) -> SimulatedPoint:
+        """The run at (κ_c·w, k_diss, P), in this process (or the one already made)."""
+        return self.simulate_many(kappa_w, k_diss, [pressure])[0]
+
+    def simulate_many(
+        self,
+        kappa_w: float,
+        k_diss: float,
+        pressures: Sequence[float],
+        executor: Executor | None = None,
+    ) -> list[SimulatedPoint]:
+        """The runs at (κ_c·w, k_diss) and each of ``pressures``: those not made yet run side
+        by side on ``executor`` (one after the other in this process without one); the
+        points are recorded in the order of ``pressures``."""
+        missing = [p for p in dict.fromkeys(pressures) if self._known(kappa_w, k_diss, p) is None]
+        jobs = [
+            (self.base, self._folder(kappa_w, k_diss, p), self._overrides(kappa_w, k_diss, p))
+            for p in missing
+        ]
+        if executor is None:
+            summaries = [_run_point(job) for job in jobs]
+        else:
+            futures = [executor.submit(_run_point, job, key=job[1].name) for job in jobs]
+            summaries = [f.result() for f in futures]
+        for pressure, (folder, rate, sat_film) in zip(missing, summaries, strict=True):
+            point = SimulatedPoint(kappa_w, k_diss, pressure, rate, sat_film, folder)
+            log.info(
+                "run %d: κw=%.3e k_diss=%.3g P=%.3g MPa: rate %.3e m/s, sat_film %.2f",
+                len(self.points) + 1,
+                kappa_w,
+                k_diss,
+                pressure / 1e6,
+                point.rate_m_per_s,
+                point.sat_film_mean,
+            )
+            self.points.append(point)
+        known = [self._known(kappa_w, k_diss, p) for p in pressures]
+        return [p for p in known if p is not None]
+
+
+def _run_point(job: tuple[Config, Path, list[str]]) -> tuple[str, float, float]:
+    """One calibration run (module level: it may run in a worker process); returns its
+    folder, rate [m/s] and mean film saturation."""
+    base, folder, overrides = job
+    result = run(base, folder, overrides, force=True, progress=False)  # owns its runs/ folder
+    summary = result.summary
+    return str(result.out_dir), float(summary["rate_m_per_s"]), float(summary["sat_film_mean"])
 
 
 def calibrate(
@@ -192,8 +222,13 @@ def calibrate(
     tolerance: float = 0.01,
     max_iterations: int = 8,
     max_k_doublings: int = 4,
+    executor: Executor | None = None,
 ) -> CalibrationResult:
-    """Calibrate κ_c·w (and k_diss by sat_film ≥ 80 %) against ``data``; see module doc."""
+    """Calibrate κ_c·w (and k_diss by sat_film ≥ 80 %) against ``data``; see module doc.
+
+    With ``executor`` the ``n_pressures`` runs of each iteration run side by side on it
+    (same results: each run is independent of the others).
+    """
     if not (math.isfinite(tolerance) and 0.0 < tolerance <= 1.0):
         raise ConfigError(
             f"tolerance = {tolerance!r}: allowed 0 < tolerance <= 1 (|mean ln(simulated/fit)|)"
@@ -211,7 +246,7 @@ def calibrate(
     k_diss = base.chemistry.k_diss
 
     def misfit(kw: float, kd: float) -> tuple[float, list[SimulatedPoint]]:
-        pts = [sim.simulate(kw, kd, p) for p in pressures]
+        pts = sim.simulate_many(kw, kd, pressures, executor)
         rates = np.array([p.rate_m_per_s for p in pts])
         if np.any(rates <= 0):
             raise RuntimeError(f"non-positive simulated rate at κ_c·w = {kw:g}: {rates}")

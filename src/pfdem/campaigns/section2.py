@@ -10,14 +10,17 @@ figures); the calibration in ``OUT/calibration/``.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import json
 import logging
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 from pfdem.campaigns.executors import Executor, ProcessPoolExecutor
+from pfdem.campaigns.priority import PriorityExecutor
 from pfdem.io.atomic import write_json
 
 log = logging.getLogger(__name__)
@@ -29,6 +32,21 @@ CAMPAIGNS = (
     "indentation_mesh",
     "indentation_mesh_unscaled",
 )
+
+PRIORITY = {
+    "calibration": 0,
+    "indentation_diffusion_table2": 1,
+    "indentation_well_saturation": 2,
+    "indentation_dissolution_table3": 3,
+    "indentation_mesh": 3,
+    "indentation_mesh_unscaled": 3,
+}
+"""Order in which the studies' runs get a free worker (0 first): the calibration, whose runs
+wait on one another, then the long campaigns (7 062-14 124 steps per case), then the short ones
+(56-79 steps) to fill the end."""
+
+_FIGURES = threading.Lock()
+"""Figures are drawn one at a time (matplotlib is not thread-safe) while other studies run."""
 
 PAPER = {
     "indentation_diffusion_table2": {
@@ -62,10 +80,13 @@ def repository_root() -> Path:
 
 def _campaign(name: str, out: Path, executor: Executor) -> dict[str, Any]:
     from pfdem.campaigns import load_campaign, run_campaign
+    from pfdem.campaigns.figures import draw_campaign_figures
 
     spec = load_campaign(repository_root() / "campaigns" / f"{name}.toml")
     t0 = time.perf_counter()
-    result = run_campaign(spec, out / name, executor, progress=False)
+    result = run_campaign(spec, out / name, executor, progress=False, figures=False)
+    with _FIGURES:
+        draw_campaign_figures(out / name)
     fits = json.loads((out / name / "fits.json").read_text())
     return {"ok": result.ok, "wall_time_s": time.perf_counter() - t0, "fits": fits}
 
@@ -111,10 +132,11 @@ def _synthetic_calibration(out: Path, executor: Executor) -> dict[str, Any]:
         rows.append(f"{pressure},{rate!r}")
     (out / "synthetic_rates.csv").write_text("\n".join(rows) + "\n")
     data = read_rate_csv(out / "synthetic_rates.csv")
-    result = calibrate(data, load_config(example, SYNTHETIC_OVERRIDES), out)
+    result = calibrate(data, load_config(example, SYNTHETIC_OVERRIDES), out, executor=executor)
     report = result.to_dict()
     write_json(out / "calibration.json", report)
-    calibration_figure(data, result, out / "calibration.png")
+    with _FIGURES:
+        calibration_figure(data, result, out / "calibration.png")
     return {
         "true_kappa_c_times_w_m3_per_s": SYNTHETIC_KAPPA_W,
         "recovered_kappa_c_times_w_m3_per_s": result.kappa_w_m3_per_s,
@@ -175,21 +197,41 @@ def appendix_figures(out: Path) -> list[Path]:
 
 
 def reproduce_section2(out: str | Path = "runs/section2", workers: int = 2) -> dict[str, Any]:
-    """Run every §2 study into ``out``; returns (and writes) the report."""
+    """Run every §2 study into ``out``; returns (and writes) the report.
+
+    The studies run side by side, each from a thread of this process, on one pool of
+    ``workers`` processes (its workers import pfdem and load the compiled kernels once): a
+    free worker takes the waiting run of the most urgent study (:data:`PRIORITY`), so the
+    workers stay busy while a study fits and draws or the calibration computes its next step.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     report: dict[str, Any] = {"campaigns": {}, "paper": PAPER}
-    # One pool for every study: its workers import pfdem and load the compiled kernels once
-    # (a pool per campaign paid that start-up six times over).
-    executor = ProcessPoolExecutor(workers)
+    pool = ProcessPoolExecutor(workers)
+    shared = PriorityExecutor(pool, workers)
+    studies = cf.ThreadPoolExecutor(len(CAMPAIGNS) + 1, thread_name_prefix="section2")
     try:
+        calibration = studies.submit(
+            _synthetic_calibration, out / "calibration", shared.lane(PRIORITY["calibration"])
+        )
+        campaigns = {
+            name: studies.submit(_campaign, name, out, shared.lane(PRIORITY[name]))
+            for name in CAMPAIGNS
+        }
         for name in CAMPAIGNS:
-            log.info("campaign %s", name)
-            report["campaigns"][name] = _campaign(name, out, executor)
-        report["calibration"] = _synthetic_calibration(out / "calibration", executor)
+            report["campaigns"][name] = campaigns[name].result()
+            log.info("campaign %s done", name)
+        report["calibration"] = calibration.result()
+    except BaseException:  # Ctrl-C or a failed study: end the others' runs, then re-raise
+        shared.stop()
+        pool.abort()
+        studies.shutdown(wait=True, cancel_futures=True)
+        raise
     finally:
-        executor.close()
+        studies.shutdown(wait=True)
+        shared.stop()
+        pool.close()
     report["appendix_figures"] = [str(p) for p in appendix_figures(out)]
     report["wall_time_s"] = time.perf_counter() - t0
     write_json(out / "section2.json", report)

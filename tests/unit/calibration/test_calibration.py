@@ -95,3 +95,55 @@ def test_default_base_config_is_packaged_and_matches_the_example(
     monkeypatch.chdir(tmp_path)  # not the repository: the default must not depend on cwd
     packaged = load_config(default_base_config())
     assert packaged.to_mapping() == load_config(examples_dir / "indentation.toml").to_mapping()
+
+
+def test_runs_of_an_iteration_side_by_side_give_the_serial_result(
+    examples_dir, tmp_path, monkeypatch
+):
+    """With an executor the pressures of each iteration run at once (here on threads, with a
+    stand-in model ẏ = 1e7 κ_c·w P^1.3 (1 + 0.05 ln κ_c·w/4e-18)): same points, same order."""
+    import concurrent.futures as cf
+
+    from pfdem.calibration import search
+    from pfdem.campaigns.executors import Executor
+
+    def model(job):
+        _, folder, overrides = job
+        values = dict(o.split("=", 1) for o in overrides)
+        kw = float(values["indentation.diffusivity_times_width_m3_per_s"])
+        pressure = float(values["indentation.pressure_pa"])
+        rate = 1e7 * kw * pressure**1.3 * (1.0 + 0.05 * np.log(kw / 4e-18))
+        return str(folder), rate, 0.9
+
+    class Threads(Executor):
+        max_in_flight = None
+        lost_together = False
+        description = "threads"
+
+        def __init__(self) -> None:
+            self.pool = cf.ThreadPoolExecutor(3)
+            self.calls = 0
+
+        def submit(self, fn, arg, *, key=""):
+            self.calls += 1
+            return self.pool.submit(fn, arg)
+
+        def close(self) -> None:
+            self.pool.shutdown()
+
+    monkeypatch.setattr(search, "_run_point", model)
+    p = np.array([100e6, 150e6, 200e6, 250e6, 300e6])
+    rows = "\n".join(f"{a},{1e7 * 6e-18 * a**1.3}" for a in p)
+    data = read_rate_csv(_write(tmp_path / "d.csv", "pressure_pa,rate_m_per_s\n" + rows + "\n"))
+    base = load_config(examples_dir / "indentation.toml", SHORT)
+    serial = calibrate(data, base, tmp_path / "serial")
+    threads = Threads()
+    try:
+        side_by_side = calibrate(data, base, tmp_path / "parallel", executor=threads)
+    finally:
+        threads.close()
+    assert serial.iterations >= 2 and serial.converged
+    assert threads.calls == len(side_by_side.points) == len(serial.points)
+    assert side_by_side.kappa_w_m3_per_s == serial.kappa_w_m3_per_s
+    key = [(q.kappa_w_m3_per_s, q.pressure_pa, q.rate_m_per_s) for q in serial.points]
+    assert [(q.kappa_w_m3_per_s, q.pressure_pa, q.rate_m_per_s) for q in side_by_side.points] == key
