@@ -39,9 +39,11 @@ class PriorityExecutor:
     ----------
     inner : the executor that runs the calls (left open: its owner closes it)
     slots : calls kept in flight on ``inner`` (its number of workers)
+    paused : start no call until :meth:`resume` (let every study queue its first calls, so
+        that the first free slots also go by priority)
     """
 
-    def __init__(self, inner: Executor, slots: int) -> None:
+    def __init__(self, inner: Executor, slots: int, *, paused: bool = False) -> None:
         if slots < 1:
             raise ValueError(f"slots must be >= 1, got {slots}")
         self.inner = inner
@@ -50,11 +52,18 @@ class PriorityExecutor:
         self._order = itertools.count()
         self._running = 0
         self._stopped = False
+        self._paused = paused
         self._condition = threading.Condition()
         self._dispatcher = threading.Thread(
             target=self._dispatch, name="priority-executor", daemon=True
         )
         self._dispatcher.start()
+
+    def resume(self) -> None:
+        """Start calls (after ``paused=True``)."""
+        with self._condition:
+            self._paused = False
+            self._condition.notify_all()
 
     @property
     def waiting(self) -> int:
@@ -62,9 +71,9 @@ class PriorityExecutor:
         with self._condition:
             return len(self._waiting)
 
-    def lane(self, priority: int) -> Executor:
+    def lane(self, priority: int) -> Lane:
         """An executor whose calls wait at ``priority`` (0 first)."""
-        return _Lane(self, priority)
+        return Lane(self, priority)
 
     def submit(
         self, priority: int, fn: Callable[[Any], Any], arg: Any, key: str = ""
@@ -82,7 +91,9 @@ class PriorityExecutor:
     def _dispatch(self) -> None:
         while True:
             with self._condition:
-                while not self._stopped and (not self._waiting or self._running >= self.slots):
+                while not self._stopped and (
+                    self._paused or not self._waiting or self._running >= self.slots
+                ):
                     self._condition.wait()
                 if self._stopped:
                     return
@@ -120,12 +131,14 @@ class PriorityExecutor:
         self._dispatcher.join()
 
 
-class _Lane(Executor):
-    """A view of a :class:`PriorityExecutor` at one priority."""
+class Lane(Executor):
+    """A view of a :class:`PriorityExecutor` at one priority (:attr:`submitted`: calls
+    submitted through it so far)."""
 
     def __init__(self, shared: PriorityExecutor, priority: int) -> None:
         self._shared = shared
         self.priority = priority
+        self.submitted = 0
         # A study submits all its calls at once (as on Dask): a freed slot then always goes by
         # priority, never to whichever study had a call waiting while the urgent one was
         # still to refill. The shared executor keeps only ``slots`` of them running.
@@ -137,6 +150,7 @@ class _Lane(Executor):
         return self._shared.inner.description
 
     def submit(self, fn: Callable[[Any], Any], arg: Any, *, key: str = "") -> cf.Future[Any]:
+        self.submitted += 1
         return self._shared.submit(self.priority, fn, arg, key)
 
     def close(self) -> None:

@@ -209,16 +209,20 @@ def reproduce_section2(out: str | Path = "runs/section2", workers: int = 2) -> d
     t0 = time.perf_counter()
     report: dict[str, Any] = {"campaigns": {}, "paper": PAPER}
     pool = ProcessPoolExecutor(workers)
-    shared = PriorityExecutor(pool, workers)
+    # paused until every study has queued its first runs: the first free workers, too, go
+    # to the most urgent study rather than to whichever prepared its cases first
+    shared = PriorityExecutor(pool, workers, paused=True)
     studies = cf.ThreadPoolExecutor(len(CAMPAIGNS) + 1, thread_name_prefix="section2")
     try:
+        lanes = {name: shared.lane(priority) for name, priority in PRIORITY.items()}
         calibration = studies.submit(
-            _synthetic_calibration, out / "calibration", shared.lane(PRIORITY["calibration"])
+            _synthetic_calibration, out / "calibration", lanes["calibration"]
         )
-        campaigns = {
-            name: studies.submit(_campaign, name, out, shared.lane(PRIORITY[name]))
-            for name in CAMPAIGNS
-        }
+        campaigns = {name: studies.submit(_campaign, name, out, lanes[name]) for name in CAMPAIGNS}
+        started = {"calibration": calibration, **campaigns}
+        while not all(lanes[n].submitted or f.done() for n, f in started.items()):
+            time.sleep(0.01)
+        shared.resume()
         for name in CAMPAIGNS:
             report["campaigns"][name] = campaigns[name].result()
             log.info("campaign %s done", name)

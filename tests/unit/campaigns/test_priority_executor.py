@@ -1,4 +1,5 @@
-"""PriorityExecutor: a shared executor fed in priority order, at most `slots` calls at a time."""
+"""PriorityExecutor: a shared executor fed in priority order, at most `slots` calls at a time;
+and §2's studies side by side on it (reproduce_section2 with stand-in studies)."""
 
 from __future__ import annotations
 
@@ -6,10 +7,12 @@ import concurrent.futures as cf
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import pytest
 
+from pfdem.campaigns import section2
 from pfdem.campaigns.executors import Executor
 from pfdem.campaigns.priority import ExecutorStoppedError, PriorityExecutor
 
@@ -154,3 +157,86 @@ def test_a_study_that_refills_keeps_its_priority_over_a_later_one():
         gate.set()
         shared.stop()
         inner.close()
+
+
+def test_a_paused_executor_starts_nothing_until_resumed_then_goes_by_priority():
+    inner = ThreadExecutor(2)
+    shared = PriorityExecutor(inner, slots=1, paused=True)
+    started: list[str] = []
+    try:
+        late, urgent = shared.lane(5), shared.lane(0)
+        futures = [late.submit(started.append, "late"), urgent.submit(started.append, "urgent")]
+        time.sleep(0.05)
+        assert started == [] and shared.waiting == 2
+        assert (late.submitted, urgent.submitted) == (1, 1)
+        shared.resume()
+        for f in futures:
+            f.result(5.0)
+        assert started == ["urgent", "late"]
+    finally:
+        shared.stop()
+        inner.close()
+
+
+@pytest.fixture
+def fake_pool(monkeypatch):
+    pools: list[ThreadExecutor] = []
+
+    def make(workers: int) -> ThreadExecutor:
+        pool = ThreadExecutor(workers)
+        pool.abort = pool.close  # type: ignore[method-assign]
+        pools.append(pool)
+        return pool
+
+    monkeypatch.setattr(section2, "ProcessPoolExecutor", make)
+    monkeypatch.setattr(section2, "appendix_figures", lambda out: [])
+    monkeypatch.setattr(section2, "report_markdown", lambda report: "table\n")
+    return pools
+
+
+def test_section2_studies_share_the_workers_and_the_report_keeps_the_campaign_order(
+    tmp_path, fake_pool, monkeypatch
+):
+    ran: list[str] = []
+    lock = threading.Lock()
+
+    def record(name: str) -> str:
+        with lock:
+            ran.append(name)
+        time.sleep(0.01)  # long enough for the two workers to overlap
+        return name
+
+    def campaign(name: str, out: Path, lane: Any) -> dict[str, Any]:
+        futures = [lane.submit(record, f"{name}/{k}") for k in range(3)]
+        return {"ok": True, "runs": [f.result() for f in futures]}
+
+    def calibration(out: Path, lane: Any) -> dict[str, Any]:
+        first = [lane.submit(record, f"synthetic/{k}").result() for k in range(2)]
+        return {"runs": first, "wall_time_s": 0.0}
+
+    monkeypatch.setattr(section2, "_campaign", campaign)
+    monkeypatch.setattr(section2, "_synthetic_calibration", calibration)
+    report = section2.reproduce_section2(tmp_path, workers=2)
+    assert list(report["campaigns"]) == list(section2.CAMPAIGNS)
+    assert report["campaigns"]["indentation_mesh"]["runs"] == [
+        f"indentation_mesh/{k}" for k in range(3)
+    ]
+    assert len(ran) == 3 * len(section2.CAMPAIGNS) + 2
+    assert fake_pool[0].most_running == 2  # one pool of two workers served every study
+    # paused until all had queued: the long Table-2 cases start before every lower priority
+    table2 = [k for k, name in enumerate(ran) if name.startswith("indentation_diffusion_table2")]
+    others = [k for k, name in enumerate(ran) if name.startswith("indentation_mesh")]
+    assert max(table2) < min(others)
+    assert (tmp_path / "section2.json").exists() and (tmp_path / "section2.md").exists()
+
+
+def test_a_failing_section2_study_stops_the_others_and_is_raised(tmp_path, fake_pool, monkeypatch):
+    def campaign(name: str, out: Path, lane: Any) -> dict[str, Any]:
+        if name == "indentation_mesh":
+            raise RuntimeError("campaign file broken")
+        return {"ok": True, "runs": [lane.submit(abs, -1).result()]}
+
+    monkeypatch.setattr(section2, "_campaign", campaign)
+    monkeypatch.setattr(section2, "_synthetic_calibration", lambda out, lane: {})
+    with pytest.raises(RuntimeError, match="campaign file broken"):
+        section2.reproduce_section2(tmp_path, workers=2)
