@@ -339,20 +339,7 @@ def stiff_diffusion_benchmark(quick: bool = False, large: bool = False) -> dict[
     of the peers run alone (its large sizes take most of an hour on 2 cores)."""
     load_before = os.getloadavg()
     result = stiff_diffusion_comparison(quick, large)
-    ratios = _all_ratios(result)
-    smallest = min(ratios) if ratios else math.nan
-    return {
-        **result,
-        "value": smallest,
-        "unit": "smallest t_peer / t_pfdem (above 1: pfdem faster)",
-        "baseline": 1.0,
-        "baseline_is": "equal time",
-        "ratio": smallest,
-        "target": None,
-        "passed": None,
-        "load_average_before": list(load_before),
-        "load_average_after": list(os.getloadavg()),
-    }
+    return {**result, **_smallest_ratio_report(_all_ratios(result), load_before)}
 
 
 def coupled_comparison(quick: bool = False) -> dict[str, Any]:
@@ -412,6 +399,25 @@ def _all_ratios(result: dict[str, Any]) -> list[float]:
     return ratios
 
 
+def _smallest_ratio_report(
+    ratios: list[float], load_before: tuple[float, float, float]
+) -> dict[str, Any]:
+    """The bench line of a peers comparison: its smallest ratio t_peer / t_pfdem (no target:
+    the peers are reported, not judged) and the load average before and after."""
+    smallest = min(ratios) if ratios else math.nan
+    return {
+        "value": smallest,
+        "unit": "smallest t_peer / t_pfdem (above 1: pfdem faster)",
+        "baseline": 1.0,
+        "baseline_is": "equal time",
+        "ratio": smallest,
+        "target": None,
+        "passed": None,
+        "load_average_before": list(load_before),
+        "load_average_after": list(os.getloadavg()),
+    }
+
+
 def peers_benchmark(quick: bool = False, large: bool = False) -> dict[str, Any]:
     """The three comparisons in one run; ``value`` is the smallest ratio measured. ``large``:
     also the stiff-diffusion sizes that take minutes per run (:data:`LARGE_SIZES`)."""
@@ -422,21 +428,12 @@ def peers_benchmark(quick: bool = False, large: bool = False) -> dict[str, Any]:
         "coupled": coupled_comparison(quick),
     }
     ratios = [r for part in parts.values() for r in _all_ratios(part)]
-    smallest = min(ratios) if ratios else math.nan
     return {
         **parts,
-        "value": smallest,
-        "unit": "smallest t_peer / t_pfdem (above 1: pfdem faster)",
-        "baseline": 1.0,
-        "baseline_is": "equal time",
-        "ratio": smallest,
-        "target": None,
-        "passed": None,
+        **_smallest_ratio_report(ratios, load_before),
         "repeat_rule": (
             f"alternate pairs; stop when the last 3 ratios are within {SPREAD_TARGET} of "
             f"their median (>= {MIN_PAIRS} pairs), else at {MAX_PAIRS} pairs or "
             f"{TIME_BUDGET_S:.0f} s"
         ),
-        "load_average_before": list(load_before),
-        "load_average_after": list(os.getloadavg()),
     }
