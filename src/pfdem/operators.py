@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from pfdem.grid import Grid
-from pfdem.thread_policy import PARALLEL_MIN_CELLS, free_cores, kernel_threads, parallel_threads
+from pfdem.thread_policy import PARALLEL_MIN_CELLS, kernel_threads, parallel_threads
 
 __all__ = [
     "FACE_MEANS",
@@ -28,7 +28,6 @@ __all__ = [
     "Laplacian",
     "arithmetic_mean",
     "diffusion_matrix",
-    "free_cores",
     "harmonic_mean",
     "kernel_threads",
     "laplacian_at_2d",

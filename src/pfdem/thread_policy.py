@@ -106,10 +106,16 @@ def free_cores() -> float:
     return cores - others
 
 
+def usable_cores() -> int:
+    """Whole cores this process may use: ``floor(free + SPARE_CORE_MARGIN)`` of
+    :func:`free_cores` (the rule for kernel threads and for the run's figure process)."""
+    return math.floor(free_cores() + SPARE_CORE_MARGIN)
+
+
 def parallel_threads(n_items: int, min_items: int = PARALLEL_MIN_CELLS) -> int:
     """Threads for a parallel kernel over ``n_items`` (cells, contact pairs): 1 below
-    ``min_items``, else ``floor(free + SPARE_CORE_MARGIN)`` of :func:`free_cores`, at most
-    numba's pool and the core count and at least 1.
+    ``min_items``, else :func:`usable_cores`, at most numba's pool and the core count and at
+    least 1.
 
     ``pfdem bench --only allen_cahn_step`` and ``--only dem_step`` time this choice against
     one thread.
@@ -117,8 +123,7 @@ def parallel_threads(n_items: int, min_items: int = PARALLEL_MIN_CELLS) -> int:
     if n_items < min_items:
         return 1
     cores = os.cpu_count() or 1
-    free = math.floor(free_cores() + SPARE_CORE_MARGIN)
-    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, free))
+    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, usable_cores()))
 
 
 @contextmanager

@@ -28,10 +28,9 @@ from pfdem.driver.resume_checks import (
 from pfdem.driver.simulation import Simulation
 from pfdem.io.lock import RunFolderError, RunFolderLock
 from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
-from pfdem.operators import free_cores
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
-from pfdem.thread_policy import SPARE_CORE_MARGIN
+from pfdem.thread_policy import usable_cores
 
 if TYPE_CHECKING:
     from pfdem.plots.figure_process import FigureProcess
@@ -91,11 +90,11 @@ def _simulation(
 def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | None:
     """The child that will draw the figures, started now so that its imports overlap the
     run (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked
-    so, or when no second core is free (:func:`~pfdem.operators.free_cores` with the thread
-    policy's margin, as for two kernel threads; on a loaded machine the child would only
-    compete with the run for a core and add its own start-up).
+    so, or when no second core is free (:func:`~pfdem.thread_policy.usable_cores`, the rule of
+    the kernel threads; on a loaded machine the child would only compete with the run for a
+    core and add its own start-up).
     """
-    if not (figures_in_child and config.output.figures) or (free_cores() + SPARE_CORE_MARGIN < 2):
+    if not (figures_in_child and config.output.figures) or usable_cores() < 2:
         return None
     from pfdem.plots.figure_process import FigureProcess
 

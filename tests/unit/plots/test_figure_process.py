@@ -31,7 +31,7 @@ def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_
         raise AssertionError("the parent drew the figures itself")
 
     monkeypatch.setattr(run_figures, "draw_finished_run", not_here)
-    monkeypatch.setattr(runner, "free_cores", lambda: 2)
+    monkeypatch.setattr(runner, "usable_cores", lambda: 2)
     child = pfdem.run(EXAMPLE, tmp_path / "child", SHORT, figures_in_child=True).out_dir
     monkeypatch.undo()
     here = pfdem.run(EXAMPLE, tmp_path / "here", SHORT).out_dir
@@ -44,7 +44,7 @@ def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_
 
 
 def test_without_a_free_core_the_run_draws_its_figures_itself(tmp_path, monkeypatch):
-    monkeypatch.setattr(runner, "free_cores", lambda: 1)
+    monkeypatch.setattr(runner, "usable_cores", lambda: 1)
     out = pfdem.run(EXAMPLE, tmp_path / "run", SHORT, figures_in_child=True).out_dir
     assert json.loads((out / "meta.json").read_text())["figures_drawn_by"] == "run process"
     assert sorted((out / "figures").iterdir())
@@ -76,7 +76,7 @@ def test_pfdem_run_never_imports_matplotlib_in_its_own_process(tmp_path):
     script = (
         "import sys\n"
         "import pfdem.driver.runner as runner\n"
-        "runner.free_cores = lambda: 2  # the child draws, whatever the machine's load\n"
+        "runner.usable_cores = lambda: 2  # the child draws, whatever the machine's load\n"
         "from pfdem.cli import main\n"
         f"code = main(['run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'run')!r}, "
         f"'--no-progress', *{['--set=' + s for s in SHORT]!r}])\n"
