@@ -211,12 +211,19 @@ class StrandedSplit:
         frees it, or the new map does when the cell became diffusive)
     displaced : in cells diffusive in the previous map and non-diffusive in the new one (the
         rigid move of η put solid over fluid that kept its c); the push-out returns it at once
+    stranded : in the new map's non-diffusive cells, what the push-out moves
+        (:func:`stranded_excess` of the new map)
     total : Σ V |c - reference| over all cells (the denominator of the fractions)
     """
 
     trapped: float
     displaced: float
+    stranded: float
     total: float
+
+    @property
+    def stranded_fraction(self) -> float:
+        return self.stranded / self.total if self.total > 0 else 0.0
 
     @property
     def trapped_fraction(self) -> float:
@@ -235,7 +242,7 @@ def stranded_split(
     reference: float = 1.0,
     floor: float = 0.0,
 ) -> StrandedSplit:
-    """Trapped and displaced solute at a coupling (:class:`StrandedSplit`).
+    """Trapped, displaced and stranded solute at a coupling (:class:`StrandedSplit`).
 
     Parameters
     ----------
@@ -251,6 +258,7 @@ def stranded_split(
     return StrandedSplit(
         trapped=float(excess[was_dead].sum()),
         displaced=float(excess[now_dead & ~was_dead].sum()),
+        stranded=float(excess[now_dead].sum()),
         total=float(excess.sum()),
     )
 

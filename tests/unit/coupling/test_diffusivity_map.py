@@ -183,6 +183,10 @@ def test_stranded_split_separates_trapped_from_displaced_solute():
     assert split.total == pytest.approx(0.5 + 0.2 + 0.3 + 0.1)
     assert split.trapped_fraction == pytest.approx(0.5 / 1.1)
     assert split.displaced_fraction == pytest.approx(0.1 / 1.1)
+    # stranded: what the push-out moves, the new map's non-diffusive cells 1 and 3
+    assert split.stranded == pytest.approx(0.2 + 0.1)
+    assert split.stranded == pytest.approx(stranded_excess(c, current, np.ones(5)))
+    assert split.stranded_fraction == pytest.approx(0.3 / 1.1)
     assert stranded_split(np.ones(5), previous, current, np.ones(5)).trapped_fraction == 0.0
     # a floor makes the weak cell 4 (κ_c = 0.5 < 0.6) non-diffusive in both maps: trapped
     weak = np.array([1.0, 0.0, 0.0, 1.0, 0.5])

@@ -56,7 +56,6 @@ from pfdem.coupling.diffusivity_map import (
     build_diffusivity_map,
     exchange_floor,
     push_out_stranded,
-    stranded_excess,
     stranded_split,
 )
 from pfdem.coupling.pf_to_dem import grain_polygon
@@ -317,8 +316,7 @@ class GrainOnPlate(Scenario):
         floor = self.nondiffusive_floor(film) if rule.effective_floor else 0.0
         volumes = self.grid.cell_volumes
         split = stranded_split(model.c, model.diffusivity, diffusivity, volumes, floor=floor)
-        stranded = stranded_excess(model.c, diffusivity, volumes, floor=floor)
-        self.stranded_fraction = stranded / split.total if split.total > 0 else 0.0
+        self.stranded_fraction = split.stranded_fraction
         self.trapped_fraction = split.trapped_fraction
         self.displaced_fraction = split.displaced_fraction
         before = model.conserved_mass()
