@@ -326,25 +326,27 @@ class DiffusivityMapRule:
 
 DIFFUSIVITY_MAPS: dict[str, DiffusivityMapRule] = {
     "connected": DiffusivityMapRule(
-        connected_map,
-        True,
-        True,
-        True,
-        "every interface cell diffusive (graded band), nothing trapped beyond a coupling",
+        build=connected_map,
+        push_out=True,
+        effective_floor=True,
+        phase_continued_at_walls=True,
+        description=(
+            "every interface cell diffusive (graded band), nothing trapped beyond a coupling"
+        ),
     ),
     "legacy": DiffusivityMapRule(
-        legacy_map,
-        False,
-        False,
-        False,
-        "pore η < ½ outside solids, film in the contact, 0 elsewhere",
+        build=legacy_map,
+        push_out=False,
+        effective_floor=False,
+        phase_continued_at_walls=False,
+        description="pore η < ½ outside solids, film in the contact, 0 elsewhere",
     ),
     "authors": DiffusivityMapRule(
-        authors_map,
-        True,
-        False,
-        False,
-        "reference code: pore η < 0.1, dilated by 2 cells, push-out",
+        build=authors_map,
+        push_out=True,
+        effective_floor=False,
+        phase_continued_at_walls=False,
+        description="reference code: pore η < 0.1, dilated by 2 cells, push-out",
     ),
 }
 """The κ_c maps by config name (``grain_on_plate.diffusivity_map``)."""
