@@ -228,7 +228,11 @@ class PhaseFieldModel:
         Zero when the tilt is prescribed (no feedback of c on η) or the exchange is implicit
         (``allen_cahn_scheme = "semi_implicit"``).
         """
-        if self.prescribed_tilt is not None or self.allen_cahn_scheme != "explicit":
+        return self._exchange_rate() if self.allen_cahn_scheme == "explicit" else 0.0
+
+    def _exchange_rate(self) -> float:
+        """1.5 β k_max whatever the scheme (0 with a prescribed tilt)."""
+        if self.prescribed_tilt is not None:
             return 0.0
         return 1.5 * self.params.beta * max(self.params.k_diss, self.params.k_prec)
 
@@ -263,34 +267,26 @@ class PhaseFieldModel:
         dt = self._accuracy_dt() if self._helmholtz is not None else self._ladder_dt()
         if bound is None or dt <= bound:
             return dt
-        p = self.params
         tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
-        exchange = (
-            0.0 if self.prescribed_tilt is not None else 1.5 * p.beta * max(p.k_diss, p.k_prec)
-        )
-        explicit_limit = (
-            self.stability_safety
-            * 2.0
-            / (self._rho * p.kappa + 2.0 * p.barrier_height + 6.0 * tilt_max + exchange)
-        )
-        within = max(bound, explicit_limit)
+        within = max(bound, self._explicit_limit(tilt_max, self._exchange_rate()))
         if dt <= within:
             return dt
         rungs = math.floor(math.log(within / self.dt_ref, LADDER_RATIO) + 1e-12)
         return self.dt_ref * LADDER_RATIO**rungs
 
-    def _ladder_dt(self) -> float:
-        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
-        limit = (
+    def _explicit_limit(self, tilt_max: float, exchange: float) -> float:
+        """Forward Euler's stability step ``s 2 / (ρκ + 2h + 6 max|e_d| + exchange)``
+        (internal time), ``exchange`` the η-c exchange rate it must resolve (0 when implicit)."""
+        p = self.params
+        return (
             self.stability_safety
             * 2.0
-            / (
-                self._rho * self.params.kappa
-                + 2.0 * self.params.barrier_height
-                + 6.0 * tilt_max
-                + self.chemical_stiffness
-            )
+            / (self._rho * p.kappa + 2.0 * p.barrier_height + 6.0 * tilt_max + exchange)
         )
+
+    def _ladder_dt(self) -> float:
+        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
+        limit = self._explicit_limit(tilt_max, self.chemical_stiffness)
         if self.last_max_rate > 0.0:
             limit = min(limit, self.max_eta_change / self.last_max_rate)
         if limit >= self.dt_ref:
