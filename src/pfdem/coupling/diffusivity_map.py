@@ -26,13 +26,16 @@ The maps (:data:`DIFFUSIVITY_MAPS` by name):
   ``film_value · [2(1 - φ)]²``; inside solids ``film_value · min(1, φ / η_criterion)²``. Every
   cell with 0 < φ < 1, where dissolution or precipitation puts or takes solute, has κ_c > 0
   and a path of diffusive cells to the pore and the film. The band's ends (φ → 1, φ → 0)
-  reach κ_c ~ 1e-20 D_f, as cut off as κ_c = 0: the coupling pushes their solute out with
-  ``floor = exchange_floor(Δt_c)`` (:data:`DIFFUSIVITY_MAPS` ``effective_floor``), so
-  nothing stays trapped beyond one coupling. The square (an Archie-like law in the local
+  reach κ_c ~ 1e-20 D_f, as cut off as κ_c = 0 (non-diffusive below
+  ``floor = exchange_floor(Δt_c)``, :data:`DIFFUSIVITY_MAPS` ``effective_floor``). Such a cell
+  exchanges through its nearest diffusive cell at every step (``redirect``,
+  :func:`exchange_redirect`): its tilt sees that cell's c and its solute source goes there,
+  so nothing is trapped even within a coupling interval; the coupling pushes out what the
+  rigid move of η left in it. The square (an Archie-like law in the local
   fluid fraction) keeps the band thin: a linear grading lets the grain's tail cells
   (η ≈ 0.999) act as a solute reservoir that slows the exchange of a flat surface by 14 %
   against the sharp-interface rate; the square with the floor's push-out gives +3 % … +6 %
-  (``pfdem verify --case flat_precipitation --case flat_dissolution``).
+  (``pfdem verify --case flat_precipitation --case flat_dissolution``, before the redirect).
 - :func:`legacy_map` (pfdem ≤ 0.1): pore (φ < ½ outside solids) at ``pore_value``, the film
   at ``film_value``, 0 elsewhere. With harmonic face means every cell with φ > ½ above the
   plate and every plate cell below the criterion is cut off (issue 8).
@@ -59,6 +62,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
+
+from pfdem.phasefield.model import PhaseFieldModel
+from pfdem.phasefield.redirect import SourceRedirect
 
 BoolArray = NDArray[np.bool_]
 FloatArray = NDArray[np.float64]
@@ -263,6 +269,29 @@ def stranded_split(
     )
 
 
+def nearest_diffusive(dead: BoolArray) -> NDArray[np.int64]:
+    """Flat index of the nearest cell outside ``dead`` (Euclidean, in cells) for every cell of
+    ``dead``, in the order of ``dead``'s flat cells; ``dead`` must leave some cell out."""
+    nearest = ndimage.distance_transform_edt(dead, return_distances=False, return_indices=True)
+    return np.asarray(
+        np.ravel_multi_index(tuple(axis[dead] for axis in nearest), dead.shape), dtype=np.int64
+    )
+
+
+def exchange_redirect(
+    diffusivity: FloatArray, volumes: FloatArray, floor: float = 0.0
+) -> SourceRedirect | None:
+    """Each non-diffusive cell (κ_c = 0 or < ``floor``) exchanging through its nearest
+    diffusive cell (:class:`~pfdem.phasefield.redirect.SourceRedirect`, for
+    :meth:`~pfdem.phasefield.model.PhaseFieldModel.set_exchange_targets`); None when no cell
+    or every cell is non-diffusive."""
+    dead = non_diffusive(diffusivity, floor)
+    if not dead.any() or dead.all():
+        return None
+    volumes = np.broadcast_to(np.asarray(volumes, dtype=float), dead.shape)
+    return SourceRedirect.build(np.flatnonzero(dead), nearest_diffusive(dead), volumes)
+
+
 def push_out_stranded(
     c: FloatArray,
     diffusivity: FloatArray,
@@ -289,8 +318,7 @@ def push_out_stranded(
     if not dead.any() or dead.all():
         return c.copy()
     volumes = np.broadcast_to(np.asarray(volumes, dtype=float), c.shape)
-    nearest = ndimage.distance_transform_edt(dead, return_distances=False, return_indices=True)
-    target = np.ravel_multi_index(tuple(axis[dead] for axis in nearest), c.shape)
+    target = nearest_diffusive(dead)
     moved = np.zeros(c.size)
     np.add.at(moved, target, (c[dead] - reference) * volumes[dead])
     out = c.ravel().copy()
@@ -310,6 +338,9 @@ class DiffusivityMapRule:
         coupling (:func:`push_out_stranded`)
     effective_floor : non-diffusive includes κ_c < Δx²/Δt_c (:func:`exchange_floor`), not only
         κ_c = 0 (the connected map's graded band; the other maps have no such values)
+    redirect : between couplings each non-diffusive cell exchanges through its nearest
+        diffusive cell at every step (:func:`exchange_redirect`), so nothing is trapped within
+        an interval; the legacy and authors' variants keep the reference code's cut-off cells
     phase_continued_at_walls : the rigid move continues η across the domain walls
         (``move_phase_map(outside="nearest")``) instead of filling zeros, so a phase field that
         reaches a wall (the plate's bottom) keeps its value there; the legacy and authors'
@@ -320,6 +351,7 @@ class DiffusivityMapRule:
     build: Callable[..., FloatArray]
     push_out: bool
     effective_floor: bool
+    redirect: bool
     phase_continued_at_walls: bool
     description: str
 
@@ -329,15 +361,18 @@ DIFFUSIVITY_MAPS: dict[str, DiffusivityMapRule] = {
         build=connected_map,
         push_out=True,
         effective_floor=True,
+        redirect=True,
         phase_continued_at_walls=True,
         description=(
-            "every interface cell diffusive (graded band), nothing trapped beyond a coupling"
+            "every interface cell exchanges (graded band, cut-off cells through their nearest "
+            "diffusive cell), nothing trapped"
         ),
     ),
     "legacy": DiffusivityMapRule(
         build=legacy_map,
         push_out=False,
         effective_floor=False,
+        redirect=False,
         phase_continued_at_walls=False,
         description="pore η < ½ outside solids, film in the contact, 0 elsewhere",
     ),
@@ -345,11 +380,42 @@ DIFFUSIVITY_MAPS: dict[str, DiffusivityMapRule] = {
         build=authors_map,
         push_out=True,
         effective_floor=False,
+        redirect=False,
         phase_continued_at_walls=False,
         description="reference code: pore η < 0.1, dilated by 2 cells, push-out",
     ),
 }
 """The κ_c maps by config name (``grain_on_plate.diffusivity_map``)."""
+
+
+def install_map(
+    model: PhaseFieldModel, name: str, diffusivity: FloatArray, floor: float = 0.0
+) -> None:
+    """Give ``model`` the κ_c map ``diffusivity`` of the rule ``name``: its stranded solute
+    pushed out first (``push_out``), then the map, then the exchange targets of its
+    non-diffusive cells until the next call (``redirect``); ``floor`` as in
+    :func:`non_diffusive`, in the map's unit.
+
+    With ``redirect`` the solver gets κ_c = 0 in the non-diffusive cells: such a cell
+    exchanges through its target only, not also by its sub-floor diffusion (which let the
+    cells just below the floor fill from their neighbours within an interval and hold 1.5-2.5 %
+    of the excess at the next coupling in a 16 × 100 case)."""
+    rule = DIFFUSIVITY_MAPS[name]
+    if rule.push_out:
+        model.c = push_out_stranded(model.c, diffusivity, model.grid.cell_volumes, floor=floor)
+    if rule.redirect:
+        diffusivity = np.where(non_diffusive(diffusivity, floor), 0.0, diffusivity)
+    model.set_diffusivity(diffusivity)
+    install_exchange_targets(model, name, floor)
+
+
+def install_exchange_targets(model: PhaseFieldModel, name: str, floor: float = 0.0) -> None:
+    """Rules with ``redirect``: the non-diffusive cells of the model's κ_c map exchange
+    through their nearest diffusive cells (:func:`exchange_redirect`); a resumed run calls it
+    alone (the map and the push-out are in its checkpoint)."""
+    if DIFFUSIVITY_MAPS[name].redirect:
+        redirect = exchange_redirect(model.diffusivity, model.grid.cell_volumes, floor)
+        model.set_exchange_targets(redirect)
 
 
 def build_diffusivity_map(

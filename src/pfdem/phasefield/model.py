@@ -37,6 +37,12 @@ IMEX scheme (``allen_cahn_scheme = "imex_rk2"``): second-order IMEX Runge-Kutta 
 Laplacian implicit (two DCT solves per phase, or a cached sparse LU on axisymmetric grids),
 the exchange as in "semi_implicit"; no stability limit, the step is set by the accuracy
 target ``max_eta_change`` alone. See :mod:`pfdem.phasefield.implicit_allen_cahn`.
+
+Exchange targets (:meth:`PhaseFieldModel.set_exchange_targets`, a
+:class:`~pfdem.phasefield.redirect.SourceRedirect`): cells a κ_c map leaves non-diffusive
+take their tilt with c of a diffusive target cell and give their solute source to it,
+volume-weighted, at every step (explicit and semi-implicit schemes; ``imex_rk2`` refuses it).
+Unset (the default), the step is unchanged.
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ from pfdem.operators import PARALLEL_MIN_CELLS, Laplacian, kernel_threads
 from pfdem.phasefield import kernels
 from pfdem.phasefield.free_energy import explicit_step_limit
 from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_step
+from pfdem.phasefield.redirect import SourceRedirect
 from pfdem.phasefield.tilt import coupled_tilt
 
 ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit", "imex_rk2")
@@ -167,6 +174,7 @@ class PhaseFieldModel:
         self.dt_ref = dt_ref if dt_max is None else min(dt_ref, dt_max)
         self.dt_max = dt_max
         self._helmholtz = HelmholtzSolver(grid) if allen_cahn_scheme == "imex_rk2" else None
+        self.redirect: SourceRedirect | None = None
         self.set_diffusivity(diffusivity)
 
     # -- maps -------------------------------------------------------------------------------
@@ -178,13 +186,35 @@ class PhaseFieldModel:
     def set_solid_activity(self, solid_activity: NDArray[np.float64]) -> None:
         self.solid_activity = np.asarray(solid_activity, dtype=float)
 
+    def set_exchange_targets(self, redirect: SourceRedirect | None) -> None:
+        """Non-diffusive cells exchange through their targets until the next call (module
+        doc; ``None`` = none). Not with ``allen_cahn_scheme = "imex_rk2"``."""
+        if redirect is not None:
+            if redirect.shape != self.grid.shape:
+                raise ValueError(
+                    f"exchange targets are for grid shape {redirect.shape}, the model's is "
+                    f"{self.grid.shape}"
+                )
+            if self._helmholtz is not None:
+                raise ValueError(
+                    "allen_cahn_scheme = 'imex_rk2' does not support exchange targets (the "
+                    "connected κ_c map's redirect of non-diffusive cells); use 'explicit' or "
+                    "'semi_implicit'"
+                )
+        self.redirect = redirect
+
+    def seen_c(self) -> NDArray[np.float64]:
+        """c as the tilt sees it: ``c`` itself, or with the exchange targets' c in the
+        non-diffusive cells (:meth:`SourceRedirect.gather`)."""
+        return self.c if self.redirect is None else self.redirect.gather(self.c)
+
     # -- physics ----------------------------------------------------------------------------
     def tilt(self) -> NDArray[np.float64]:
         """e_d per cell (prescribed, or coupled to c and a_s)."""
         if self.prescribed_tilt is not None:
             return np.broadcast_to(self.prescribed_tilt, self.grid.shape)
         p = self.params
-        return coupled_tilt(self.c, self.solid_activity, p.k_diss, p.k_prec)
+        return coupled_tilt(self.seen_c(), self.solid_activity, p.k_diss, p.k_prec)
 
     def allen_cahn_rate(self, tilt: NDArray[np.float64]) -> NDArray[np.float64]:
         """∂η_j/∂t for every phase, shape of ``eta``."""
@@ -315,7 +345,7 @@ class PhaseFieldModel:
             return float(np.max(np.abs(self.tilt())))
         return float(
             kernels.max_abs_coupled_tilt(
-                self.c, np.ascontiguousarray(self.solid_activity), p.k_diss, p.k_prec
+                self.seen_c(), np.ascontiguousarray(self.solid_activity), p.k_diss, p.k_prec
             )
         )
 
@@ -347,20 +377,27 @@ class PhaseFieldModel:
     def _array_step(self, dt: float) -> None:
         """The same schemes with array operations (any dimension)."""
         p = self.params
+        redirect = self.redirect
         if not self._implicit_exchange:
             increment = dt * self.allen_cahn_rate(self.tilt())
             self.last_max_rate = float(np.max(np.abs(increment))) / dt
             self.eta += increment
-            self.c = self.diffusion.step(self.c, dt, -p.beta * increment.sum(axis=0))
+            source = -p.beta * increment.sum(axis=0)
+            if redirect is not None:
+                redirect.scatter(source)
+            self.c = self.diffusion.step(self.c, dt, source)
             return
-        drive = self.solid_activity - self.c
+        drive = self.solid_activity - self.seen_c()
         k = np.where(drive > 0.0, p.k_diss, p.k_prec)
         base = dt * self.allen_cahn_rate(np.zeros(self.grid.shape))
         weight = 6.0 * self.eta * (1.0 - self.eta)
         reaction = p.beta * dt * k * weight.sum(axis=0)
         source = -p.beta * base.sum(axis=0) + reaction * self.solid_activity
+        if redirect is not None:
+            redirect.scatter(source)
+            redirect.scatter(reaction)
         self.c = self.diffusion.step(self.c, dt, source, reaction=reaction)
-        increment = base - dt * k * (self.solid_activity - self.c) * weight
+        increment = base - dt * k * (self.solid_activity - self.seen_c()) * weight
         self.last_max_rate = float(np.max(np.abs(increment))) / dt
         self.eta += increment
 
@@ -415,13 +452,14 @@ class PhaseFieldModel:
         p = self.params
         lap = self.laplacian
         step_kernel = kernels.fused_step_2d if parallel else kernels.fused_step_2d_serial
+        redirect = self.redirect
         # no diffusive cell, no linear system: the kernel writes c¹ = c + Δs itself
-        solute_update = not implicit and self.diffusion.active_cells == 0
+        solute_update = not implicit and self.diffusion.active_cells == 0 and redirect is None
         c_next = np.empty(self.grid.shape) if solute_update else self._source
         step_kernel(
             self.eta,
             self._eta_next,
-            np.ascontiguousarray(self.c, dtype=float),
+            np.ascontiguousarray(self.seen_c(), dtype=float),
             activity,
             prescribed,
             coupled,
@@ -442,6 +480,10 @@ class PhaseFieldModel:
             c_next,
             solute_update,
         )
+        if redirect is not None:
+            redirect.scatter(self._source)
+            if implicit:
+                redirect.scatter(self._reaction)
         if implicit:
             self.c = self.diffusion.step(self.c, dt, self._source, reaction=self._reaction)
             n_phases = self.eta.shape[0]
@@ -449,7 +491,7 @@ class PhaseFieldModel:
                 (kernels.finish_exchange if parallel else kernels.finish_exchange_serial)(
                     self.eta.reshape(n_phases, -1),
                     self._eta_next.reshape(n_phases, -1),
-                    np.ascontiguousarray(self.c, dtype=float).ravel(),
+                    np.ascontiguousarray(self.seen_c(), dtype=float).ravel(),
                     activity.ravel(),
                     self._rate_factor.ravel(),
                     dt,
@@ -481,6 +523,7 @@ class PhaseFieldModel:
         self._eta_next = np.empty_like(self.eta)
         self.solid_activity = np.asarray(state["solid_activity"], dtype=float)
         self.set_diffusivity(np.asarray(state["diffusivity"], dtype=float))
+        self.redirect = None  # the owner sets the targets of the loaded map again
         self.time = float(state["time"])
         self.steps = int(state["steps"])
         self.last_max_rate = float(state["last_max_rate"])

@@ -9,7 +9,9 @@ Set-up (internal units: cell 1, L = h = 1, c in c_eq; the grain-on-plate default
 under test with the film value D_f = 1474.6 (3.2e-13 m²/s at Δx = 2.5 µm, L = 3/day) and the
 pore 100 × D_f. The map is rebuilt (and stranded solute pushed out where the map does so) every
 τ/10, as the coupling loop does; for the connected map "stranded" includes the cells of
-κ_c < Δx²/(τ/10), as there (:func:`pfdem.coupling.diffusivity_map.exchange_floor`).
+κ_c < Δx²/(τ/10), as there (:func:`pfdem.coupling.diffusivity_map.exchange_floor`), and
+those cells exchange through their nearest diffusive cell between remaps, as there
+(:func:`pfdem.coupling.diffusivity_map.exchange_redirect`).
 
 Exact rate (sharp interface, small excess so the fluid column H = N - ∫η stays put): the front
 moves at v = 3 L δ k (c_i - 1) (:mod:`pfdem.verification.front_velocity`) and takes up β v of
@@ -35,7 +37,7 @@ from pfdem.coupling.diffusivity_map import (
     DIFFUSIVITY_MAPS,
     build_diffusivity_map,
     exchange_floor,
-    push_out_stranded,
+    install_map,
     stranded_excess,
 )
 from pfdem.grid import Grid
@@ -83,9 +85,7 @@ def _remap(model: PhaseFieldModel, name: str, floor: float) -> NDArray[np.float6
     kappa = build_diffusivity_map(
         name, model.eta, film, FILM_DIFFUSIVITY, PORE_FACTOR * FILM_DIFFUSIVITY
     )
-    if DIFFUSIVITY_MAPS[name].push_out:
-        model.c = push_out_stranded(model.c, kappa, model.grid.cell_volumes, floor=floor)
-    model.set_diffusivity(kappa)
+    install_map(model, name, kappa, floor)
     return kappa
 
 

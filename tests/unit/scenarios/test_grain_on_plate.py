@@ -49,8 +49,13 @@ def test_initial_coupling_seats_the_grain(examples_dir):
     assert zone_cells.any() and not zone_cells[:, scenario.plate_top :].any()
     d_map = scenario.model.diffusivity
     eta = scenario.model.eta[0]
-    # the default (connected) map: every interface cell diffusive, the bulk of both bodies not
-    assert np.all(d_map[(eta > 1e-6) & (eta < 1 - 1e-6)] > 0.0)
+    # the default (connected) map: every interface cell diffusive or, below the exchange floor
+    # (κ_c = 0 in the solver), exchanging through a diffusive target; the bulk of both not
+    redirect = scenario.model.redirect
+    assert redirect is not None and np.all(d_map.ravel()[redirect.target] > 0.0)
+    linked = (d_map > 0.0).ravel()
+    linked[redirect.dead] = True
+    assert np.all(linked.reshape(eta.shape)[(eta > 1e-6) & (eta < 1 - 1e-6)])
     assert d_map[eta.shape[0] // 2, round(scenario.centre0[1])] < 1e-6 * d_map.max()
     assert np.all(d_map[:, 0] < 1e-6 * d_map.max())  # the plate bulk
 
@@ -103,7 +108,9 @@ def test_fast_precipitation_leaves_no_solute_in_non_diffusive_cells(
     examples_dir, tmp_path, monkeypatch
 ):
     # k_prec/k_diss = 16: the connected map's band cells (κ_c ~ D_f [2(1-φ)]², down to 1e-20
-    # D_f) take up solute between couplings; at every coupling it is pushed out (issue 8)
+    # D_f) precipitate between couplings; each exchanges through its nearest diffusive cell
+    # at every step, so right before a coupling they hold next to nothing (trapped; 3.9-10.5 %
+    # of the excess before the redirect) and the push-out leaves nothing in them (issue 8)
     residual: list[float] = []
     update = GrainOnPlate.update_diffusivity
 
@@ -123,12 +130,12 @@ def test_fast_precipitation_leaves_no_solute_in_non_diffusive_cells(
     assert len(residual) >= 5 and max(residual) < 1e-12
     with open(result.out_dir / "series.csv") as f:
         series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-    # the measure sees what sat in those cells through an interval, and returns it
-    assert max(row["trapped_fraction"] for row in series) > 1e-3
+    # the measure sees what sat in those cells through an interval
+    assert max(row["trapped_fraction"] for row in series) <= 1e-3
     assert all(row["stranded_fraction"] >= row["displaced_fraction"] for row in series)
     assert max(row["coupling_mass_error"] for row in series) < 1e-9
     assert result.summary["mass_balance_relative_error"] < 1e-9
-    assert result.summary["max_trapped_fraction"] > 1e-3
+    assert result.summary["max_trapped_fraction"] <= 1e-3
 
 
 @pytest.mark.parametrize(("name", "kept"), [("connected", True), ("authors", False)])
@@ -154,7 +161,7 @@ def test_upward_move_keeps_the_grain_phase_at_the_plate_bottom(examples_dir, nam
     bottom = model.eta[0][below, 0]
     if kept:
         np.testing.assert_allclose(bottom, 0.09, rtol=1e-6)
-        assert np.all(model.diffusivity > 0.0)
+        assert np.all(model.diffusivity[below, :4] > 0.0)  # the kept rows stay diffusive
         assert scenario.displaced_fraction == 0.0
     else:  # the reference code's zero fill, kept for the authors' and legacy variants
         assert np.all(bottom == 0.0)
@@ -178,6 +185,28 @@ def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monk
         crash_step=40,
     )
     assert resumed.summary["final_strain"] == reference.summary["final_strain"]
+
+
+@pytest.mark.parametrize(("name", "redirected"), [("connected", True), ("authors", False)])
+def test_exchange_targets_set_at_coupling_and_on_resume(examples_dir, name, redirected):
+    # the connected map's non-diffusive cells exchange through their nearest diffusive cells
+    # between couplings; a checkpoint holds the map, and loading it sets the targets again
+    overrides = [*SHORT, f"grain_on_plate.diffusivity_map={name!r}"]
+    scenario = GrainOnPlate(load_config(examples_dir / "grain_on_plate.toml", overrides))
+    scenario.couple()
+    redirect = scenario.model.redirect
+    assert (redirect is not None) == redirected
+    resumed = GrainOnPlate(load_config(examples_dir / "grain_on_plate.toml", overrides))
+    resumed.load_state_dict(scenario.state_dict())
+    if redirect is None:
+        assert resumed.model.redirect is None
+        return
+    floor = scenario.map_floor()
+    dead = np.flatnonzero(scenario.model.diffusivity < floor)
+    assert dead.size > 100 and floor > 0
+    assert resumed.model.redirect is not None
+    np.testing.assert_array_equal(resumed.model.redirect.dead, dead)
+    np.testing.assert_array_equal(resumed.model.redirect.target, redirect.target)
 
 
 def test_contact_width_from_zone_and_from_dem_overlap(examples_dir):

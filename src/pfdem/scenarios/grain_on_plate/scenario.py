@@ -18,9 +18,11 @@ exchange a named function of :mod:`pfdem.coupling`:
    interface and the plate outside the contact, "authors" is the reference code's dilated map;
    solute in non-diffusive cells (κ_c = 0; "connected": also κ_c < Δx²/Δt_c,
    :func:`exchange_floor`) goes to the nearest diffusive cell (connected, authors); with
-   "connected" step 3 continues η across the domain walls (a grain phase grown through the
-   plate is not erased by a move away from its bottom). Trapped / displaced solute:
-   :meth:`GrainOnPlate.update_diffusivity`.
+   "connected" each such cell also exchanges through that cell at every step until the next
+   coupling (:func:`exchange_redirect`: its tilt sees that cell's c, its solute source goes
+   there), so nothing is trapped within an interval, and step 3 continues η across the
+   domain walls (a grain phase grown through the plate is not erased by a move away from its
+   bottom). Trapped / displaced solute: :meth:`GrainOnPlate.update_diffusivity`.
 
 ``geometry = "axisymmetric"``: a sphere in (r, z) about its axis (:mod:`.geometry`): step 2
 is the axial balance F = k_n V on the overlap volume of revolution of the lower η = ½ surface
@@ -55,7 +57,8 @@ from pfdem.coupling.diffusivity_map import (
     DIFFUSIVITY_MAPS,
     build_diffusivity_map,
     exchange_floor,
-    push_out_stranded,
+    install_exchange_targets,
+    install_map,
     stranded_split,
 )
 from pfdem.coupling.pf_to_dem import grain_polygon
@@ -294,7 +297,8 @@ class GrainOnPlate(Scenario):
         self.couplings += 1
 
     def update_diffusivity(self, zone: NDArray[np.bool_]) -> None:
-        """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out.
+        """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out and
+        (connected map) the exchange targets of its non-diffusive cells until the next coupling.
 
         Records, over Σ V|c - c_eq| before the push-out, ``stranded_fraction`` (solute in the new
         map's non-diffusive cells: what the push-out moves), ``trapped_fraction`` (in cells
@@ -302,7 +306,6 @@ class GrainOnPlate(Scenario):
         map made non-diffusive; :func:`stranded_split`); ``coupling_mass_error``: the relative
         change of ∫(c + βη) by the map switch and push-out (round-off)."""
         s, model = self.s, self.model
-        rule = DIFFUSIVITY_MAPS[s.diffusivity_map]
         film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
         diffusivity = build_diffusivity_map(
             s.diffusivity_map,
@@ -313,17 +316,23 @@ class GrainOnPlate(Scenario):
             self.plate_mask,
             s.contact_criterion,
         )
-        floor = self.nondiffusive_floor(film) if rule.effective_floor else 0.0
+        floor = self.map_floor()
         volumes = self.grid.cell_volumes
         split = stranded_split(model.c, model.diffusivity, diffusivity, volumes, floor=floor)
         self.stranded_fraction = split.stranded_fraction
         self.trapped_fraction = split.trapped_fraction
         self.displaced_fraction = split.displaced_fraction
         before = model.conserved_mass()
-        if rule.push_out:
-            model.c = push_out_stranded(model.c, diffusivity, volumes, floor=floor)
-        model.set_diffusivity(diffusivity)
+        install_map(model, s.diffusivity_map, diffusivity, floor)
         self.coupling_mass_error = abs(model.conserved_mass() - before) / abs(before)
+
+    def map_floor(self) -> float:
+        """κ_c under which a cell is non-diffusive for the run's map (internal):
+        :meth:`nondiffusive_floor` for maps with ``effective_floor``, else 0 (κ_c = 0 only)."""
+        if not DIFFUSIVITY_MAPS[self.s.diffusivity_map].effective_floor:
+            return 0.0
+        film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
+        return self.nondiffusive_floor(film)
 
     def nondiffusive_floor(self, film: float) -> float:
         """Non-diffusive below this κ_c (internal): Δx²/Δt_c, at most the film value."""
@@ -465,3 +474,5 @@ class GrainOnPlate(Scenario):
         self.contact = {k: float(v) for k, v in state["grain_on_plate.contact"].items()}
         for key in self.split_scalars:
             setattr(self, key, float(state.get(f"grain_on_plate.{key}", 0.0)))
+        if self.contact:  # the loaded map's exchange targets (none before the first coupling)
+            install_exchange_targets(self.model, self.s.diffusivity_map, self.map_floor())
