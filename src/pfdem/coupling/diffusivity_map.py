@@ -34,8 +34,9 @@ The maps (:data:`DIFFUSIVITY_MAPS` by name):
   rigid move of η left in it. The square (an Archie-like law in the local
   fluid fraction) keeps the band thin: a linear grading lets the grain's tail cells
   (η ≈ 0.999) act as a solute reservoir that slows the exchange of a flat surface by 14 %
-  against the sharp-interface rate; the square with the floor's push-out gives +3 % … +6 %
-  (``pfdem verify --case flat_precipitation --case flat_dissolution``, before the redirect).
+  against the sharp-interface rate; the square with the floor's push-out and the exchange
+  targets gives +5 % … +8 % (``pfdem verify --case flat_precipitation --case
+  flat_dissolution``; +3 % … +6 % before the targets).
 - :func:`legacy_map` (pfdem ≤ 0.1): pore (φ < ½ outside solids) at ``pore_value``, the film
   at ``film_value``, 0 elsewhere. With harmonic face means every cell with φ > ½ above the
   plate and every plate cell below the criterion is cut off (issue 8).
@@ -398,8 +399,8 @@ def install_map(
 
     With ``redirect`` the solver gets κ_c = 0 in the non-diffusive cells: such a cell
     exchanges through its target only, not also by its sub-floor diffusion (which let the
-    cells just below the floor fill from their neighbours within an interval and hold 1.5-2.5 %
-    of the excess at the next coupling in a 16 × 100 case)."""
+    cells just below the floor fill from their neighbours within an interval and hold 1.6-2.5 %
+    of the excess at the next coupling, grain_on_plate example at k_prec/k_diss = 16)."""
     rule = DIFFUSIVITY_MAPS[name]
     if rule.push_out:
         model.c = push_out_stranded(model.c, diffusivity, model.grid.cell_volumes, floor=floor)
