@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
+from pfdem.diffusion import DiffusionSolver, DirectLUSolver, make_diffusion_solver
 from pfdem.grid import Grid
 from pfdem.phasefield.free_energy import equilibrium_profile, gradient_coefficient
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
@@ -154,14 +154,17 @@ def test_semi_implicit_converges_to_explicit_and_conserves(geometry):
     assert order > 0.8
 
 
-def test_semi_implicit_array_path_matches_fused():
+def test_semi_implicit_array_path_matches_fused(monkeypatch):
+    # the reactive solve is CG to rtol 1e-12 by default; its iterates (and so c) differ by
+    # ~1e-10 between the two paths' round-off on some BLAS builds: solve to round-off here,
+    # so the comparison tests the two paths, not the solver's stopping point
+    monkeypatch.setattr(DirectLUSolver, "reactive_tolerance", 1e-15)
     grid = Grid((24, 30))
     fused, arrays = _stiff_film("semi_implicit", grid), _stiff_film("semi_implicit", grid)
     dt = 5 * fused.suggest_dt()
     for _ in range(5):
         fused.step(dt)
         arrays._array_step(dt)
-        # the reactive solve is CG to rtol 1e-12, so round-off differences grow to ~1e-12
         np.testing.assert_allclose(fused.eta, arrays.eta, rtol=0, atol=1e-10)
         np.testing.assert_allclose(fused.c, arrays.c, rtol=0, atol=1e-10)
 

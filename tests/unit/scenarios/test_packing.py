@@ -239,7 +239,14 @@ def test_run_stops_at_the_axial_strain(examples_dir, tmp_path):
                        [*SHORT, "packing.stop_axial_strain=0.002"])  # fmt: skip
     assert "reached packing.stop_axial_strain" in result.summary["stop_reason"]
     assert 0.002 <= result.summary["final_axial_strain"] < 0.01
-    assert result.summary["couplings"] == 2  # the second equilibrium passes 0.2 %
+    # the run stops at the first coupling whose equilibrium passes 0.2 % (which coupling that
+    # is moves with the platform's round-off: the second or the third on the machines seen)
+    series = RunFolder(tmp_path / "s").read_series()
+    strain, count = series["axial_strain"], series["couplings"]
+    first_past = int(count[np.flatnonzero(strain >= 0.002)[0]])
+    assert result.summary["couplings"] == first_past
+    assert np.all(strain[count < first_past] < 0.002)
+    assert count[-1] == first_past and strain[-1] == result.summary["final_axial_strain"]
 
 
 def test_interrupted_run_resumes_to_the_same_result(examples_dir, tmp_path, monkeypatch):
