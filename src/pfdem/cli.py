@@ -118,6 +118,19 @@ def _add_bench_parser(subparsers: argparse._SubParsersAction) -> None:
         "take minutes per run (FiPy 1024², py-pde 512² and 1024²; one alternated pair each, "
         "about an hour on 2 cores)",
     )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="campaign benchmarks: keep each campaign folder in DIR/<campaign name> (default "
+        "runs/bench); a second call resumes it, reusing the completed cases",
+    )
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="campaign benchmarks: empty the campaign folder first, so every case runs (after "
+        "a change of the code, which the config hash does not see)",
+    )
     p.set_defaults(func=_bench_main)
 
 
@@ -128,11 +141,18 @@ def _bench_main(args: argparse.Namespace) -> int:
 
     only = [*(args.only or []), "peers"] if args.peers else args.only
     try:
-        resolve_names(only, quick=args.quick, large=args.large)
+        resolve_names(
+            only,
+            quick=args.quick,
+            large=args.large,
+            campaign_options=args.out is not None or args.fresh,
+        )
     except ValueError as error:
         print(f"pfdem bench: {error}", file=sys.stderr)
         return 2
-    results = run_benchmarks(only, quick=args.quick, large=args.large)
+    results = run_benchmarks(
+        only, quick=args.quick, large=args.large, out=args.out, fresh=args.fresh
+    )
     if args.json:
         print(json.dumps(results, indent=2, sort_keys=True))
     else:

@@ -38,8 +38,10 @@ SLOW = frozenset({"section2_reproduction", "packing_iteration", "packing_creep"}
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
 
 CAMPAIGNS = frozenset({"grain_on_plate_precipitation_campaign", "grain_on_plate_regime_map"})
-"""Whole §3 campaigns against their wall-time budgets (30 min, 2 h): run only with ``--only``;
-``--only NAME --quick`` runs a tiny version of the campaign (seconds, no target)."""
+"""Whole §3 campaigns against their wall-time budgets (30 min, 2 h): run only with ``--only``,
+into kept, resumable campaign folders (``--out DIR``: ``DIR/<campaign name>``, default
+``runs/bench``; ``--fresh`` empties the folder first); ``--only NAME --quick`` runs a tiny
+version of the campaign (seconds, no target). See :mod:`pfdem.bench.campaigns`."""
 
 PEER_BENCHMARKS = frozenset({"peers", "peer_stiff_diffusion"})
 """Against FiPy and py-pde (``pfdem bench --peers``, or the stiff-diffusion part alone with
@@ -82,10 +84,14 @@ def _load(name: str) -> Callable[..., dict[str, Any]]:
 
 
 def resolve_names(
-    only: Sequence[str] | None = None, quick: bool = False, large: bool = False
+    only: Sequence[str] | None = None,
+    quick: bool = False,
+    large: bool = False,
+    campaign_options: bool = False,
 ) -> list[str]:
-    """The benchmarks a run executes; ValueError for an unknown name, or for ``large``
-    without one of :data:`PEER_BENCHMARKS`."""
+    """The benchmarks a run executes; ValueError for an unknown name, for ``large`` without
+    one of :data:`PEER_BENCHMARKS`, or for ``campaign_options`` (``--out``, ``--fresh``)
+    without one of :data:`CAMPAIGNS`."""
     names = list(only) if only else benchmark_names()
     if quick:
         names = [n for n in names if n not in SLOW]
@@ -96,22 +102,34 @@ def resolve_names(
         raise ValueError(
             f"--large applies to {', '.join(sorted(PEER_BENCHMARKS))} only, got {', '.join(names)}"
         )
+    if campaign_options and not CAMPAIGNS & set(names):
+        raise ValueError(
+            f"--out and --fresh apply to {', '.join(sorted(CAMPAIGNS))} only, got "
+            f"{', '.join(names)}"
+        )
     return names
 
 
 def run_benchmarks(
-    only: Sequence[str] | None = None, quick: bool = False, large: bool = False
+    only: Sequence[str] | None = None,
+    quick: bool = False,
+    large: bool = False,
+    out: str | None = None,
+    fresh: bool = False,
 ) -> dict[str, Any]:
     """Run the named benchmarks (all by default, see :func:`resolve_names`); ``large`` goes
-    to the peer benchmarks (:data:`PEER_BENCHMARKS`)."""
-    names = resolve_names(only, quick, large)
+    to the peer benchmarks (:data:`PEER_BENCHMARKS`), ``out`` (parent of the kept campaign
+    folders) and ``fresh`` (empty them first) to the campaign ones (:data:`CAMPAIGNS`)."""
+    names = resolve_names(only, quick, large, campaign_options=out is not None or fresh)
     import os
 
+    def options(name: str) -> dict[str, Any]:
+        if name in PEER_BENCHMARKS:
+            return {"large": large}
+        return {"out": out, "fresh": fresh} if name in CAMPAIGNS else {}
+
     load_before = os.getloadavg()
-    results = {
-        name: _load(name)(quick=quick, **({"large": large} if name in PEER_BENCHMARKS else {}))
-        for name in names
-    }
+    results = {name: _load(name)(quick=quick, **options(name)) for name in names}
     return {
         "machine": {
             "load_average_before": [round(v, 2) for v in load_before],
