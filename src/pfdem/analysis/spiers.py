@@ -224,6 +224,7 @@ def spiers_summary(
     eps: ArrayLike,
     initial_strain: float | None,
     level_times: ArrayLike | None = None,
+    nominal_strain: float | None = None,
 ) -> dict[str, Any]:
     """The Spiers fits of one strain history as flat summary keys, on its :func:`strain_levels`.
 
@@ -231,8 +232,9 @@ def spiers_summary(
     paper's fit); ``spiers_n_<window>``, ``spiers_r_<window>``, ``spiers_n_ci95_<window>``:
     :func:`fit_spiers_windows` (windows with too few levels are left out);
     ``spiers_offset_*``: :func:`fit_spiers_offset` with ε₀ = ``initial_strain`` (left out when
-    it is None: no finite initial contact is known), ``spiers_offset_free_*`` with ε₀ fitted
-    (left out if the fit fails); ``local_n_late``, ``local_n_late_reason``:
+    it is None: no finite initial contact is known), ``spiers_offset_nominal_*`` with ε₀ =
+    ``nominal_strain`` (left out when None), ``spiers_offset_free_*`` with ε₀ fitted (each
+    left out, with ``<key>_error``, if its fit fails); ``local_n_late``, ``local_n_late_reason``:
     :func:`late_local_exponent`; ``strain_levels``: the number of levels; ``level_times``:
     ``"coupling"`` when every level has its coupling's time,
     ``"first_row"`` when none has (the lagged fallback of :func:`strain_levels`),
@@ -243,9 +245,13 @@ def spiers_summary(
     ----------
     t : times [s]
     eps : strain ε (dimensionless)
-    initial_strain : ε₀ of the finite initial contact, e.g. d₀ / 2R; None if not known
+    initial_strain : ε₀ of the finite initial contact as measured in the run (the grain on a
+        plate: the depth whose chord is the DEM overlap's width at the first coupling, over
+        2R); None if not known
     level_times : time [s] at which each row's strain was set (``coupling_time_s``); None or
         NaN where unknown (:func:`strain_levels`)
+    nominal_strain : another ε₀ to fit with, kept beside it (the grain on a plate: the ideal
+        disc's d₀ / 2R of the configured overlap); None: no such fit
     """
     ta, ea = strain_levels(t, eps, level_times)
     out: dict[str, Any] = {
@@ -277,7 +283,8 @@ def spiers_summary(
             out[f"spiers_n_{name}"] = window.n
             out[f"spiers_r_{name}"] = window.r
             out[f"spiers_n_ci95_{name}"] = list(window.ci95["n"])
-    offsets = [("spiers_offset", initial_strain)] if initial_strain is not None else []
+    given_offsets = [("spiers_offset", initial_strain), ("spiers_offset_nominal", nominal_strain)]
+    offsets = [(key, e0) for key, e0 in given_offsets if e0 is not None]
     for key, given in [*offsets, ("spiers_offset_free", None)]:
         try:
             offset = fit_spiers_offset(ta, ea, initial_strain=given)

@@ -45,6 +45,7 @@ QUANTITIES = (
     ("spiers_n_late", "n last third"),
     ("local_n_late", "local n, last third"),
     ("spiers_offset_n", "n finite contact"),
+    ("spiers_offset_nominal_n", "n finite contact, d₀/2R"),
 )
 
 
@@ -95,25 +96,50 @@ def case_runs(folder: Path, where: Sequence[tuple[str, str]] = ()) -> list[Any]:
     return [c for c, cfg in zip(cases, configs, strict=True) if _matches(cfg, where)]
 
 
+def initial_strains(case: Any) -> tuple[float, float | None]:
+    """ε₀ of the finite-contact fits of a case: the run's own initial contact and the ideal
+    disc's d₀/2R (:func:`pfdem.scenarios.grain_on_plate.geometry.initial_contact_strain`).
+
+    A summary with ``spiers_offset_nominal_eps0`` has both. An older one has only
+    ``spiers_offset_eps0``, which was d₀/2R: the run's own ε₀ is then measured from the first
+    row's ``overlap_width_m`` and the grain radius of the run's ``config.toml``, and is d₀/2R
+    where either is missing.
+    """
+    from pfdem.scenarios.grain_on_plate.geometry import initial_contact_strain
+
+    summary = case.summary
+    if "spiers_offset_nominal_eps0" in summary:
+        return float(summary["spiers_offset_eps0"]), float(summary["spiers_offset_nominal_eps0"])
+    nominal = float(summary.get("spiers_offset_eps0", 0.0))
+    width = case.series.get("overlap_width_m")
+    config = None if case.folder is None else case.folder.path / "config.toml"
+    if width is None or config is None or not config.is_file():
+        return nominal, nominal
+    section = tomllib.loads(config.read_text(encoding="utf-8")).get("grain_on_plate", {})
+    return initial_contact_strain(float(section["grain_radius_m"]), float(width[0])), nominal
+
+
 def refit(case: Any, until_s: float, row_times: bool = False) -> Refit:
     """Refit one case (:class:`pfdem.plots.grain_on_plate_campaign.CaseRun`) over t ≤ until_s.
 
     The strain levels take their coupling's time (``coupling_time_s`` of ``series.csv``); a
     run folder without that column, or ``row_times``, gives each level its first row's time
-    (:func:`pfdem.analysis.spiers.strain_levels`).
+    (:func:`pfdem.analysis.spiers.strain_levels`). The finite-contact fits take ε₀ from
+    :func:`initial_strains`.
     """
     t, eps = case.series["time_s"], case.series["strain"]
     keep = t <= until_s * (1.0 + 1e-9)
     level_times = None if row_times else case.series.get("coupling_time_s")
-    eps0 = float(case.summary.get("spiers_offset_eps0", 0.0))
+    measured, nominal = initial_strains(case)
     return Refit(
         key=(f"{case.ratio:.6g}", case.group),
         ratio=case.ratio,
         fits=spiers_summary(
             t[keep],
             eps[keep],
-            initial_strain=eps0,
+            initial_strain=measured,
             level_times=None if level_times is None else level_times[keep],
+            nominal_strain=nominal,
         ),
         final_strain=float(eps[keep][-1]),
         mass_error=float(case.summary.get("mass_balance_relative_error", math.nan)),

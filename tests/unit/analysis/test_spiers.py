@@ -232,3 +232,34 @@ def test_a_finite_initial_contact_lowers_the_whole_run_exponent(n_true, n_appare
     assert summary["spiers_n"] == pytest.approx(n_apparent, abs=0.005)
     assert summary["spiers_r"] > 0.999
     assert summary["spiers_offset_n"] == pytest.approx(n_true, abs=1e-3)
+
+
+@pytest.mark.parametrize("n_true", [0.5, 1.5])
+def test_finite_contact_fit_takes_the_runs_own_initial_contact(n_true):
+    """A contact that starts wider than the ideal disc's (the discretised grain: 84.1 µm
+    against 82.9 µm at R/80) and follows ε̇ = k (ε + ε₀)^{-n} from it: ε₀ measured from the
+    first row's contact width gives n and ε₀ back; the nominal d₀/2R = 0.045 does not."""
+    from pfdem.scenarios.grain_on_plate.geometry import (
+        depth_for_contact_width,
+        initial_contact_strain,
+    )
+
+    radius, nominal, eps0 = 100e-6, 0.045, 0.0464
+    width0 = 2.0 * math.sqrt(2.0 * radius * (2 * radius * eps0) - (2 * radius * eps0) ** 2)
+    assert depth_for_contact_width(radius, width0) == pytest.approx(2 * radius * eps0, rel=1e-12)
+    measured = initial_contact_strain(radius, width0)
+    assert measured == pytest.approx(eps0, rel=1e-12)
+    t = np.arange(1, 101) * 0.1 * DAY  # 10 days, couplings every 0.1 day
+    m = n_true + 1.0
+    k = ((0.057 + eps0) ** m - eps0**m) / (m * t[-1])  # to ε = 0.057, the R/80 run at 16
+    summary = spiers_summary(
+        t, offset_history(n_true, k, eps0, t), initial_strain=measured, nominal_strain=nominal
+    )
+    assert summary["spiers_offset_eps0"] == pytest.approx(eps0, rel=1e-12)
+    assert summary["spiers_offset_n"] == pytest.approx(n_true, abs=1e-3)
+    assert summary["spiers_offset_r"] > 0.999999
+    assert summary["spiers_offset_nominal_eps0"] == nominal
+    # an ε₀ 0.0014 (3 %) too small makes n 2 % too small (by 0.010 and 0.030)
+    assert summary["spiers_offset_nominal_n"] < n_true * (1.0 - 0.015)
+    with pytest.raises(ValueError, match="contact width"):
+        depth_for_contact_width(radius, 2.5 * radius)

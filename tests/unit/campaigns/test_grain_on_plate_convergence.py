@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pfdem.campaigns.grain_on_plate_convergence import _matches, _where, compare, main, table
+from pfdem.campaigns.grain_on_plate_convergence import (
+    _matches,
+    _where,
+    compare,
+    initial_strains,
+    main,
+    table,
+)
 from pfdem.plots.grain_on_plate_campaign import CaseRun
 
 DAY = 86400.0
@@ -72,3 +79,26 @@ def test_levels_are_timed_by_their_coupling_unless_row_times():
     lagged = table([run], None, row_times=True)
     assert lagged[0].endswith("level times: first_row")
     assert not lagged[4].startswith("| 0.5 | " + GROUP + " | 0.5000 ")
+
+
+def test_initial_strains_of_new_and_old_run_folders(tmp_path):
+    from types import SimpleNamespace
+
+    from pfdem.scenarios.grain_on_plate.geometry import initial_contact_strain
+
+    series = {"time_s": np.zeros(1), "strain": np.zeros(1), "overlap_width_m": np.array([84e-6])}
+    new = {"spiers_offset_eps0": 0.0464, "spiers_offset_nominal_eps0": 0.045}
+    assert initial_strains(CaseRun(0.5, GROUP, series, new, None)) == (0.0464, 0.045)  # type: ignore[arg-type]
+    # a folder written before the run's own ε₀: spiers_offset_eps0 was d₀/2R; measure it
+    old = {"spiers_offset_eps0": 0.045}
+    (tmp_path / "config.toml").write_text("[grain_on_plate]\ngrain_radius_m = 1e-4\n")
+    folder = SimpleNamespace(path=tmp_path)
+    measured, nominal = initial_strains(CaseRun(0.5, GROUP, series, old, folder))  # type: ignore[arg-type]
+    assert nominal == 0.045
+    assert measured == pytest.approx(initial_contact_strain(1e-4, 84e-6), rel=1e-12)
+    assert measured == pytest.approx((1e-4 - np.sqrt(1e-8 - 42e-6**2)) / 2e-4, rel=1e-12)
+    # nothing to measure from: d₀/2R for both
+    assert initial_strains(CaseRun(0.5, GROUP, {"time_s": np.zeros(1)}, old, None)) == (
+        0.045,
+        0.045,
+    )  # type: ignore[arg-type]

@@ -14,6 +14,7 @@ from conftest import crash_and_resume
 from pfdem.config import ConfigError, load_config
 from pfdem.driver.preflight import check_config
 from pfdem.io.run_folder import RunFolder
+from pfdem.scenarios.grain_on_plate.geometry import initial_contact_strain
 from pfdem.scenarios.grain_on_plate.scenario import GrainOnPlate, penetration_for_overlap
 
 SHORT = [
@@ -285,9 +286,17 @@ def test_summary_reports_every_spiers_window(examples_dir, tmp_path):
         assert math.isfinite(s[key]), key
     lo, hi = s["spiers_n_ci95"]
     assert lo < s["spiers_n"] < hi
+    # ε₀ of the finite-contact fit: the run's own initial contact (the DEM overlap's width at
+    # the first coupling, wider than the ideal disc's chord), the ideal disc's d₀/2R beside it
+    nominal = penetration_for_overlap(100e-6, 0.016) / 200e-6
+    assert s["spiers_offset_nominal_eps0"] == pytest.approx(nominal, rel=1e-12)
+    width0 = series["overlap_width_m"][0]
     assert s["spiers_offset_eps0"] == pytest.approx(
-        penetration_for_overlap(100e-6, 0.016) / 200e-6, rel=1e-12
+        initial_contact_strain(100e-6, width0), rel=1e-12
     )
+    assert width0 > 2 * math.sqrt(200e-6 * nominal * 200e-6 - (nominal * 200e-6) ** 2)
+    assert s["spiers_offset_eps0"] > nominal
+    assert math.isfinite(s["spiers_offset_nominal_n"])
     assert s["max_coupling_mass_error"] < 1e-12
 
 

@@ -44,6 +44,35 @@ def penetration_for_overlap(radius: float, fraction: float) -> float:
     return float(brentq(excess, 0.0, radius))
 
 
+def depth_for_contact_width(radius: float, width: float) -> float:
+    """Depth d of a disc (plane) or sphere (axisymmetric) of radius R whose contact with the
+    plate is ``width`` across (the disc's chord, the cap's base diameter 2a):
+    d = R − √(R² − w²/4), the inverse of w = 2√(2Rd − d²) for 0 ≤ d ≤ R.
+
+    Raises
+    ------
+    ValueError
+        When ``width`` is outside [0, 2R].
+    """
+    if not 0.0 <= width <= 2.0 * radius:
+        raise ValueError(f"contact width {width:g} must be in [0, 2R = {2.0 * radius:g}]")
+    return radius - math.sqrt(radius * radius - 0.25 * width * width)
+
+
+def initial_contact_strain(radius: float, overlap_width: float) -> float:
+    """ε₀ = d/2R of a run's own initial contact, for the finite-contact Spiers law
+    ε̇ = k (ε + ε₀)^{-n} (:func:`pfdem.analysis.spiers.fit_spiers_offset`).
+
+    d = :func:`depth_for_contact_width` of the DEM overlap's width at the first coupling: the
+    law's ε₀ stands for the contact the creep starts from, w₀ = 2√(2R·2Rε₀ − (2Rε₀)²). The
+    discretised grain's η = ½ polygon, seated by that first equilibrium, carries the configured
+    overlap area but is flatter than the disc, so its contact is wider than the ideal disc's
+    chord at d₀ (83.5 µm at R/40 and 84.1 µm at R/80 against 82.9 µm for R = 100 µm and 1.6 %
+    overlap: ε₀ = 0.0457 and 0.0464 against d₀/2R = 0.0450; docs/grain_on_plate.md, "Fits").
+    """
+    return depth_for_contact_width(radius, overlap_width) / (2.0 * radius)
+
+
 def overlap_width(polygons: list[NDArray[np.float64]]) -> float:
     """Extent along the plate (axis 0) of the DEM overlap polygons [their length unit]."""
     if not polygons:

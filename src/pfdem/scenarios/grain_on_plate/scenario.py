@@ -71,6 +71,7 @@ from pfdem.scenarios.grain_on_plate.contact_load import initial_contact_activity
 from pfdem.scenarios.grain_on_plate.geometry import (
     axial_equilibrium,
     cap_depth_for_fraction,
+    initial_contact_strain,
     lower_surface_heights,
     mirrored,
     overlap_radius,
@@ -383,9 +384,10 @@ class GrainOnPlate(Scenario):
 
         ``spiers_n`` is the whole-run fit (the paper's); ``spiers_n_<window>`` the fits over
         ε ≤ 0.05, ε ≤ 0.1 and the last third of the run, each with r and its 95 % interval;
-        ``spiers_offset_n`` the finite-initial-contact law with ε₀ = d₀/2R fixed by the initial
-        indentation d₀ and ``spiers_offset_free_n`` with ε₀ fitted; ``local_n_late`` the median
-        of the local exponent 1/(d ln ε/d ln t) - 1 over the last third (NaN, with
+        ``spiers_offset_n`` the finite-initial-contact law with ε₀ fixed by the run's own
+        initial contact (:func:`initial_contact_strain`), ``spiers_offset_nominal_n`` with the
+        ideal disc's ε₀ = d₀/2R, ``spiers_offset_free_n`` with ε₀ fitted; ``local_n_late`` the
+        median of the local exponent 1/(d ln ε/d ln t) - 1 over the last third (NaN, with
         ``local_n_late_reason``, when it holds too few couplings). All on the strain levels,
         one per coupling, each at its coupling's time (the series' ``coupling_time_s``;
         :func:`pfdem.analysis.spiers.spiers_summary`).
@@ -413,11 +415,16 @@ class GrainOnPlate(Scenario):
             "max_trapped_fraction": max(r.get("trapped_fraction", 0.0) for r in series),
             "max_displaced_fraction": max(r.get("displaced_fraction", 0.0) for r in series),
         }
-        eps0 = self.initial_depth_m(self.s) / (2 * self.s.grain_radius_m)
-        fits = spiers_summary(t, eps, initial_strain=eps0, level_times=level_times)
-        for key in ("spiers_offset_error", "spiers_offset_free_error"):
-            if key in fits:
-                log.warning("%s fit failed: %s", key.removesuffix("_error"), fits[key])
+        radius = self.s.grain_radius_m  # ε₀: the run's initial contact, and the ideal disc's
+        fits = spiers_summary(
+            t,
+            eps,
+            initial_strain=initial_contact_strain(radius, series[0]["overlap_width_m"]),
+            level_times=level_times,
+            nominal_strain=self.initial_depth_m(self.s) / (2 * radius),
+        )
+        for key in [k for k in fits if k.startswith("spiers_offset") and k.endswith("_error")]:
+            log.warning("%s fit failed: %s", key.removesuffix("_error"), fits[key])
         out.update(fits)
         return out
 
