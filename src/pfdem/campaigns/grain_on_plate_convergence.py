@@ -96,7 +96,7 @@ def case_runs(folder: Path, where: Sequence[tuple[str, str]] = ()) -> list[Any]:
     return [c for c, cfg in zip(cases, configs, strict=True) if _matches(cfg, where)]
 
 
-def initial_strains(case: Any) -> tuple[float, float | None]:
+def initial_strains(case: Any) -> tuple[float, float]:
     """ε₀ of the finite-contact fits of a case: the run's own initial contact and the ideal
     disc's d₀/2R (:func:`pfdem.scenarios.grain_on_plate.geometry.initial_contact_strain`).
 
