@@ -30,6 +30,11 @@ STYLE = {
 }
 
 
+PNG_COMPRESS_LEVEL = 1
+"""zlib level of the PNG files (lossless at any level: the same pixels). Pillow's default, 6,
+spent 0.06 s of CPU of the main job's 0.65 s of figures for files 15-30 % smaller
+(docs/performance.md, "Start-up and figures of the main job")."""
+
 NOTE_ROOM = 0.08
 """Fraction of a fixed-layout figure's height given up to the banner of :func:`figure_note`."""
 
@@ -80,6 +85,8 @@ def save(fig: Figure, path: Path) -> Path:
         fig.suptitle(f"{note}\n{title}" if title else note, color="tab:red", fontsize=9)
         if fig.get_layout_engine() is None:  # a fixed layout: make room for the banner
             fig.subplots_adjust(top=fig.subplotpars.top - NOTE_ROOM)
+    fmt = path.suffix.lstrip(".")
+    options = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
     with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip("."))
+        fig.savefig(tmp, format=fmt, **options)
     return path
