@@ -85,10 +85,25 @@ def test_resume_after_kill_matches_uninterrupted(examples_dir, tmp_path):
         examples_dir / "planar_front.toml", tmp_path / "ref", overrides, progress=False
     )
     out = tmp_path / "killed"
+    # Each step pauses 2 ms (the results do not change): the run's writer thread gets the
+    # interpreter between the numba kernels, so checkpoints reach the disk well before the
+    # end, whatever the machine's load (latest-wins writes skip the ones it cannot keep up
+    # with, so without the pause the first one after t = 0 may come just before the end).
+    slow_steps = (
+        "import sys, time\n"
+        "from pfdem.driver.simulation import Simulation\n"
+        "check = Simulation.check_state\n"
+        "def paused(self):\n"
+        "    time.sleep(0.002)\n"
+        "    check(self)\n"
+        "Simulation.check_state = paused\n"
+        "from pfdem.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
     cmd = [
         sys.executable,
-        "-m",
-        "pfdem.cli",
+        "-c",
+        slow_steps,
         "run",
         str(examples_dir / "planar_front.toml"),
         "--out",

@@ -56,11 +56,11 @@ def test_solid_activity_overflow_reaching_the_kernel_is_exit_4(tmp_path, capsys)
 
 def test_full_disk_during_the_run_is_exit_2_naming_the_path(tmp_path, monkeypatch, capsys):
     original = RunFolder.write_series
-    calls = []
 
     def full(self, rows):
-        calls.append(1)
-        if len(calls) > 2:
+        # every series write after the first row's: a queued one may be dropped for a later
+        # one (latest-wins writes), the last one never is
+        if len(rows) > 1:
             target = str(self.path / "series.csv")
             raise OSError(errno.ENOSPC, "No space left on device", target)
         original(self, rows)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pfdem.config import Config, ConfigError, load_config
+from pfdem.driver.figure_step import FigureStep
 from pfdem.driver.preflight import check_config, check_steps
 from pfdem.driver.result import RunResult
 from pfdem.driver.resume_checks import (
@@ -105,13 +106,8 @@ def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | N
         return None
 
 
-def _finish(
-    config: Config,
-    scenario: Scenario,
-    sim: Simulation,
-    folder: RunFolder,
-    figures: FigureProcess | None,
-) -> RunResult:
+def _summary(scenario: Scenario, sim: Simulation) -> dict[str, Any]:
+    """The results of a run that reached its end (what ``summary.json`` gets)."""
     summary: dict[str, Any] = {
         "status": "completed" if sim.stop_reason != "max_steps reached" else "max_steps_reached",
         "stop_reason": sim.stop_reason,
@@ -121,21 +117,7 @@ def _finish(
         "mass_balance_relative_error": sim.mass_balance_error(),
     }
     summary.update(scenario.summary(sim.rows))
-    folder.write_summary(summary)
-    folder.update_meta(status=summary["status"], finished=now_iso())
-    if config.output.figures:
-        if figures is None:  # imported before the clock starts, as in the figure process
-            from pfdem.plots.run_figures import draw_finished_run
-        t0 = time.perf_counter()
-        if figures is not None:
-            figures.draw(folder.path, sim.run_record(summary))
-        else:
-            draw_finished_run(folder.path, sim.run_record(summary))
-        folder.update_meta(
-            figures_wall_time_s=time.perf_counter() - t0,
-            figures_drawn_by="child process" if figures is not None else "run process",
-        )
-    return RunResult(folder.path, summary)
+    return summary
 
 
 def _record_failure(
@@ -168,15 +150,32 @@ def _run(
     fresh: bool,
     figures: FigureProcess | None,
 ) -> RunResult:
+    """Step, then start the figures while the last files are written
+    (:mod:`pfdem.driver.figure_step`); ``summary.json`` once every file is on disk."""
+    drawing = FigureStep(folder, figures) if config.output.figures else None
     try:
-        sim.run(fresh=fresh)
+        sim.run(fresh=fresh, wait_for_files=False)
+        try:
+            summary = _summary(scenario, sim)
+            if drawing is not None:
+                drawing.start(sim.run_record(summary))
+        except BaseException:
+            sim.abandon_files()
+            raise
+        t0 = time.perf_counter()
+        sim.wait_for_files()
+        files_wait = time.perf_counter() - t0
     except BaseException as exc:
         try:
             _record_failure(scenario, sim, folder, exc)
         except OSError:
             log.exception("could not record the failure in %s", folder.path)
         raise
-    return _finish(config, scenario, sim, folder, figures)
+    folder.write_summary(summary)
+    folder.update_meta(status=summary["status"], finished=now_iso(), files_wait_s=files_wait)
+    if drawing is not None:
+        drawing.finish()
+    return RunResult(folder.path, summary)
 
 
 def _start_fresh(

@@ -196,8 +196,9 @@ class Simulation:
         rows = state["driver"].pop("rows")
         state = _copied(state)
         state["driver"]["rows"] = list(rows)  # a row is not changed once recorded
-        self._writes.submit(self.folder.write_checkpoint, state)
-        self._writes.submit(self.folder.write_series, list(self.rows))
+        # each replaces its whole file: one still queued when the next comes is dropped
+        self._writes.submit(self.folder.write_checkpoint, state, key="checkpoint")
+        self._writes.submit(self.folder.write_series, list(self.rows), key="series")
         self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
@@ -257,8 +258,11 @@ class Simulation:
             )
 
     # -- loop -------------------------------------------------------------------------------
-    def run(self, fresh: bool = True) -> str:
-        """Step to the end time; returns the stop reason once every file is written.
+    def run(self, fresh: bool = True, wait_for_files: bool = True) -> str:
+        """Step to the end time; returns the stop reason once every file is written, or with
+        ``wait_for_files=False`` right after the last step, the last files still being
+        written (the caller then calls :meth:`wait_for_files`, or :meth:`abandon_files` on
+        an error of its own).
 
         On any exception (a diverged state, Ctrl-C) the writes already queued are finished
         first, so the last good checkpoint is on disk when the error reaches the caller.
@@ -266,11 +270,20 @@ class Simulation:
         try:
             reason = self._step_to_end(fresh)
         except BaseException:
-            self._writes.wait_quietly()
-            self._writes.close()
+            self.abandon_files()
             raise
-        self._writes.close()
+        if wait_for_files:
+            self.wait_for_files()
         return reason
+
+    def wait_for_files(self) -> None:
+        """Block until every queued file is on disk; re-raise a failed write."""
+        self._writes.close()
+
+    def abandon_files(self) -> None:
+        """Finish the queued writes, logging a failure (the caller is handling another)."""
+        self._writes.wait_quietly()
+        self._writes.close()
 
     def _step_to_end(self, fresh: bool) -> str:
         self._t_start = time.perf_counter()

@@ -8,7 +8,9 @@ scenario's figure module and draws a small figure into memory (fonts, the Agg ca
 waits on its standard input. At the end of the run the parent sends it the run folder and the
 :class:`~pfdem.io.run_data.RunRecord` (pickled) and the child draws with the same
 :func:`~pfdem.plots.run_figures.draw_finished_run` as the parent would, so the figures are
-byte-identical. The parent process never imports matplotlib.
+byte-identical. The parent process never imports matplotlib. :meth:`FigureProcess.start_drawing`
+hands the record over from a thread and returns at once (the parent waits for the run's last
+files meanwhile); :meth:`FigureProcess.finish_drawing` waits for the figures.
 
 If the run stops before its end, :meth:`FigureProcess.close` closes the child's input: the
 child reads an end of file and exits without drawing. The child ignores Ctrl-C (the parent
@@ -24,6 +26,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from types import TracebackType
 
@@ -53,21 +56,35 @@ class FigureProcess:
             stderr=subprocess.PIPE,
             env=env,
         )
+        self._drawing: _Exchange | None = None
 
     def draw(self, run_dir: str | Path, record: RunRecord | None) -> list[Path]:
         """Draw the figures of the run in ``run_dir`` from ``record`` (from the folder when
         None) in the child; returns the files written. The child exits afterwards."""
+        self.start_drawing(run_dir, record)
+        return self.finish_drawing()
+
+    def start_drawing(self, run_dir: str | Path, record: RunRecord | None) -> None:
+        """Hand the run over to the child (from a thread) and return at once; the figures
+        are on disk when :meth:`finish_drawing` returns."""
         child = self._child
         if child is None:
             raise FigureProcessError("the figure process has already been used or closed")
         self._child = None
         payload = pickle.dumps((str(run_dir), record), protocol=pickle.HIGHEST_PROTOCOL)
+        self._drawing = _Exchange(child, payload)
+
+    def finish_drawing(self) -> list[Path]:
+        """Wait for the figures that :meth:`start_drawing` asked for; returns the files."""
+        exchange, self._drawing = self._drawing, None
+        if exchange is None:
+            raise FigureProcessError("the figure process was not asked to draw")
         try:
-            out, err = child.communicate(payload)
+            out, err = exchange.result()
         except BaseException:
-            child.kill()
-            child.wait()
+            exchange.stop()
             raise
+        child = exchange.child
         if child.returncode != 0:
             tail = "\n".join(err.decode(errors="replace").strip().splitlines()[-12:])
             raise FigureProcessError(
@@ -79,7 +96,11 @@ class FigureProcess:
         return [Path(p) for p in json.loads(out.decode())]
 
     def close(self) -> None:
-        """Stop the child without drawing (no-op after :meth:`draw`)."""
+        """Stop the child without drawing (no-op after :meth:`draw`); a drawing started and
+        not waited for is stopped (the run failed after handing it over)."""
+        exchange, self._drawing = self._drawing, None
+        if exchange is not None:
+            exchange.stop()
         child, self._child = self._child, None
         if child is None:
             return
@@ -99,6 +120,38 @@ class FigureProcess:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+class _Exchange:
+    """``child.communicate(payload)`` in a thread: the payload written, the output read."""
+
+    def __init__(self, child: subprocess.Popen[bytes], payload: bytes) -> None:
+        self.child = child
+        self._payload = payload
+        self._output: tuple[bytes, bytes] | None = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._talk, name="pfdem-figures", daemon=True)
+        self._thread.start()
+
+    def _talk(self) -> None:
+        try:
+            self._output = self.child.communicate(self._payload)
+        except BaseException as exc:  # raised in the caller by result()
+            self._error = exc
+
+    def result(self) -> tuple[bytes, bytes]:
+        """The child's (stdout, stderr) once it has exited."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        assert self._output is not None
+        return self._output
+
+    def stop(self) -> None:
+        """Kill the child and wait for the thread."""
+        self.child.kill()
+        self._thread.join()
+        self.child.wait()
 
 
 def _warm_up() -> None:

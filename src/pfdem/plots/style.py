@@ -86,7 +86,9 @@ def save(fig: Figure, path: Path) -> Path:
         if fig.get_layout_engine() is None:  # a fixed layout: make room for the banner
             fig.subplots_adjust(top=fig.subplotpars.top - NOTE_ROOM)
     fmt = path.suffix.lstrip(".")
-    options = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
+    options: dict[str, Any] = {}
+    if fmt == "png":
+        options["pil_kwargs"] = {"compress_level": PNG_COMPRESS_LEVEL}
     with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt, **options)
     return path

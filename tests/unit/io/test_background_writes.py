@@ -57,3 +57,46 @@ def test_wait_quietly_logs(caplog):
     writes.wait_quietly()
     writes.close()
     assert "a background write failed" in caplog.text
+
+
+def test_a_keyed_write_still_queued_is_dropped_for_the_next_of_its_key():
+    done: list[str] = []
+    started = threading.Event()
+    release = threading.Event()
+
+    def slow() -> None:
+        started.set()
+        release.wait(5.0)
+        done.append("slow")
+
+    writes = BackgroundWrites()
+    writes.submit(slow)
+    started.wait(5.0)  # the worker is busy: what follows waits in the queue
+    writes.submit(done.append, "checkpoint 1", key="checkpoint")
+    writes.submit(done.append, "snapshot")
+    writes.submit(done.append, "checkpoint 2", key="checkpoint")
+    writes.submit(done.append, "series 1", key="series")
+    release.set()
+    writes.close()
+    assert done == ["slow", "snapshot", "checkpoint 2", "series 1"]
+    assert writes.dropped == 1
+
+
+def test_a_keyed_write_already_running_is_not_dropped():
+    done: list[str] = []
+    started = threading.Event()
+    release = threading.Event()
+
+    def first() -> None:
+        started.set()
+        release.wait(5.0)
+        done.append("checkpoint 1")
+
+    writes = BackgroundWrites()
+    writes.submit(first, key="checkpoint")
+    started.wait(5.0)
+    writes.submit(done.append, "checkpoint 2", key="checkpoint")
+    release.set()
+    writes.close()
+    assert done == ["checkpoint 1", "checkpoint 2"]
+    assert writes.dropped == 0

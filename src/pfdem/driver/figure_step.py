@@ -1,0 +1,73 @@
+"""The figures at the end of a run, drawn while the run's last files are being written.
+
+After the last step the run has queued its final snapshot, checkpoint and series.csv
+(:mod:`pfdem.io.background`); their fsyncs and renames wait on the disk. The figures need
+none of them when they are drawn from memory (:class:`~pfdem.io.run_data.RunRecord`), so
+:meth:`FigureStep.start` starts them at once, in the figure process (handed over, the run
+goes on) or in the run's own process (drawn now, the writer thread finishing beside it), and
+:meth:`FigureStep.finish`, called once the files and ``summary.json`` are on disk, waits for
+them and records ``figures_wall_time_s`` (from the end of the stepping until the figures are
+on disk) and ``figures_drawn_by`` in ``meta.json``. A run without a record in memory (a
+resumed one) is drawn from its folder in :meth:`FigureStep.finish`, after ``summary.json``.
+An error of the figures is raised by :meth:`FigureStep.finish`, after the run's results are
+written, as before the figures were started early.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+from pfdem.io.run_data import RunRecord
+from pfdem.io.run_folder import RunFolder
+
+if TYPE_CHECKING:
+    from pfdem.plots.figure_process import FigureProcess
+
+
+class FigureStep:
+    """One run's figures: :meth:`start` after the last step, :meth:`finish` at the end."""
+
+    def __init__(self, folder: RunFolder, child: FigureProcess | None) -> None:
+        self.folder = folder
+        self.child = child
+        self._record: RunRecord | None = None
+        self._t0 = 0.0
+        self._error: Exception | None = None
+        if child is None:  # imported before the clock starts, as in the figure process
+            from pfdem.plots.run_figures import draw_finished_run  # noqa: F401
+
+    def start(self, record: RunRecord | None) -> None:
+        """Start the figures of ``record`` (the run's results in memory); with None they are
+        drawn from the folder by :meth:`finish`."""
+        self._t0 = time.perf_counter()
+        self._record = record
+        if record is None:
+            return
+        if self.child is not None:
+            self.child.start_drawing(self.folder.path, record)
+            return
+        from pfdem.plots.run_figures import draw_finished_run
+
+        try:
+            draw_finished_run(self.folder.path, record)
+        except Exception as exc:  # raised by finish(), once the results are written
+            self._error = exc
+
+    def finish(self) -> None:
+        """Wait for the figures (or draw them from the folder), then record their time."""
+        if self._error is not None:
+            raise self._error
+        if self._record is None:
+            if self.child is not None:
+                self.child.draw(self.folder.path, None)
+            else:
+                from pfdem.plots.run_figures import draw_finished_run
+
+                draw_finished_run(self.folder.path, None)
+        elif self.child is not None:
+            self.child.finish_drawing()
+        self.folder.update_meta(
+            figures_wall_time_s=time.perf_counter() - self._t0,
+            figures_drawn_by="child process" if self.child is not None else "run process",
+        )
