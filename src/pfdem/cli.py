@@ -15,8 +15,6 @@ from pathlib import Path
 from pfdem import __version__
 from pfdem.cli_args import add_overrides_argument
 from pfdem.config import ConfigError
-from pfdem.diffusion import LinearSolverError
-from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.io.lock import RunFolderError
 
 log = logging.getLogger("pfdem")
@@ -71,6 +69,9 @@ def _add_run_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_main(args: argparse.Namespace) -> int:
+    from pfdem.plots.figure_process import start_early
+
+    start_early()  # before numba and scipy: its matplotlib import overlaps theirs
     from pfdem.api import resume, run
 
     progress = False if args.no_progress else None
@@ -169,6 +170,8 @@ def _run_failure_types() -> tuple[type[BaseException], ...]:
     """Errors that end a run that had started (exit 4): divergence, solver, DEM, coupling."""
     from pfdem.coupling.pf_to_dem import GrainDetectionError
     from pfdem.dem.equilibrium import EquilibriumError
+    from pfdem.diffusion import LinearSolverError
+    from pfdem.driver.simulation import SimulationDivergedError
 
     return (SimulationDivergedError, LinearSolverError, EquilibriumError, GrainDetectionError)
 

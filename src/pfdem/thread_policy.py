@@ -25,8 +25,6 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-import numba
-
 PARALLEL_MIN_CELLS = 100_000
 """Grids smaller than this run the serial kernels: thread start-up would cost more than it saves."""
 
@@ -122,6 +120,8 @@ def parallel_threads(n_items: int, min_items: int = PARALLEL_MIN_CELLS) -> int:
     """
     if n_items < min_items:
         return 1
+    import numba  # here, not at the top: the run's first check of free cores comes before it
+
     cores = os.cpu_count() or 1
     return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cores, usable_cores()))
 
@@ -131,6 +131,8 @@ def kernel_threads(n_items: int, min_items: int = PARALLEL_MIN_CELLS) -> Iterato
     """Run the block's numba kernels with :func:`parallel_threads` threads (never more than
     numba's current setting), then restore; yields the count, so a caller can pick a serial
     kernel when it is 1."""
+    import numba
+
     previous = numba.get_num_threads()
     chosen = min(parallel_threads(n_items, min_items), previous)
     if chosen != previous:

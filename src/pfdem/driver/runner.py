@@ -89,17 +89,24 @@ def _simulation(
 
 
 def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | None:
-    """The child that will draw the figures, started now so that its imports overlap the
-    run (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked
-    so, or when no second core is free (:func:`~pfdem.thread_policy.usable_cores`, the rule of
+    """The child that will draw the figures, started now (or taken from ``pfdem run``'s
+    :func:`~pfdem.plots.figure_process.start_early`) so that its imports overlap the run
+    (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked so,
+    or when no second core is free (:func:`~pfdem.thread_policy.usable_cores`, the rule of
     the kernel threads; on a loaded machine the child would only compete with the run for a
     core and add its own start-up).
     """
-    if not (figures_in_child and config.output.figures) or usable_cores() < 2:
-        return None
-    from pfdem.plots.figure_process import FigureProcess
+    from pfdem.plots.figure_process import FigureProcess, take_early
 
+    early = take_early()
+    if not (figures_in_child and config.output.figures) or usable_cores() < 2:
+        if early is not None:
+            early.close()
+        return None
     try:
+        if early is not None:
+            early.prepare(config.run.scenario)
+            return early
         return FigureProcess(config.run.scenario)
     except OSError as exc:  # no interpreter to start: the run draws them itself
         log.warning("figures drawn in the run's process: no figure process (%s)", exc)

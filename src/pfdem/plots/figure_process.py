@@ -2,10 +2,13 @@
 
 ``pfdem run`` spends about a second importing matplotlib and loading its fonts before it
 can draw, and the drawing itself is pure Python. :class:`FigureProcess` starts a child
-interpreter at the beginning of the run (``python -m pfdem.plots.figure_process
-SCENARIO``); while the parent builds the scenario and steps, the child imports the
-scenario's figure module and draws a small figure into memory (fonts, the Agg canvas), then
-waits on its standard input. At the end of the run the parent sends it the run folder and the
+interpreter (``python -m pfdem.plots.figure_process``) at the beginning of the command,
+before the run's own numba and scipy imports (:func:`start_early`, called by ``pfdem run``;
+the runner takes it with :func:`take_early`, or starts one itself); while the parent imports,
+builds the scenario and steps, the child imports matplotlib and draws a small figure into
+memory (fonts, the Agg canvas), then reads the scenario's name from its standard input
+(:meth:`FigureProcess.prepare`, once the parent has read the config), imports that scenario's
+figure module and waits. At the end of the run the parent sends it the run folder and the
 :class:`~pfdem.io.run_data.RunRecord` (pickled) and the child draws with the same
 :func:`~pfdem.plots.run_figures.draw_finished_run` as the parent would, so the figures are
 byte-identical. The parent process never imports matplotlib. :meth:`FigureProcess.start_drawing`
@@ -13,9 +16,10 @@ hands the record over from a thread and returns at once (the parent waits for th
 files meanwhile); :meth:`FigureProcess.finish_drawing` waits for the figures.
 
 If the run stops before its end, :meth:`FigureProcess.close` closes the child's input: the
-child reads an end of file and exits without drawing. The child ignores Ctrl-C (the parent
-handles it and closes the child). A failure in the child is raised in the parent as
-:class:`FigureProcessError` with the child's error output.
+child reads an end of file and exits without drawing (a child never told its scenario is
+killed: it has nothing to finish). The child ignores Ctrl-C (the parent handles it and closes
+the child). A failure in the child is raised in the parent as :class:`FigureProcessError`
+with the child's error output.
 """
 
 from __future__ import annotations
@@ -41,22 +45,36 @@ class FigureProcessError(RuntimeError):
 
 
 class FigureProcess:
-    """A child interpreter, ready to draw the figures of ``scenario`` (see the module)."""
+    """A child interpreter, ready to draw the figures of ``scenario`` (see the module); with
+    None, told the scenario later by :meth:`prepare`."""
 
-    def __init__(self, scenario: str) -> None:
-        self.scenario = scenario
+    def __init__(self, scenario: str | None = None) -> None:
+        self.scenario: str | None = None
         # the same pfdem as this process's, wherever it was imported from
         source = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [source, env.get("PYTHONPATH")]))
         self._child: subprocess.Popen[bytes] | None = subprocess.Popen(
-            [sys.executable, "-m", "pfdem.plots.figure_process", scenario],
+            [sys.executable, "-m", "pfdem.plots.figure_process"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             env=env,
         )
         self._drawing: _Exchange | None = None
+        if scenario is not None:
+            self.prepare(scenario)
+
+    def prepare(self, scenario: str) -> None:
+        """Tell the child the scenario whose figures it will draw (it imports their module)."""
+        if self._child is None or self._child.stdin is None or self.scenario is not None:
+            raise FigureProcessError("the figure process cannot take a scenario now")
+        self.scenario = scenario
+        try:
+            self._child.stdin.write(scenario.encode() + b"\n")
+            self._child.stdin.flush()
+        except BrokenPipeError:  # the child has died: draw() reports its error output
+            pass
 
     def draw(self, run_dir: str | Path, record: RunRecord | None) -> list[Path]:
         """Draw the figures of the run in ``run_dir`` from ``record`` (from the folder when
@@ -88,8 +106,8 @@ class FigureProcess:
         if child.returncode != 0:
             tail = "\n".join(err.decode(errors="replace").strip().splitlines()[-12:])
             raise FigureProcessError(
-                f"the figure process (python -m pfdem.plots.figure_process {self.scenario}) "
-                f"exited with status {child.returncode}:\n{tail}"
+                f"the figure process (python -m pfdem.plots.figure_process, scenario "
+                f"{self.scenario}) exited with status {child.returncode}:\n{tail}"
             )
         if err.strip():
             sys.stderr.write(err.decode(errors="replace"))
@@ -103,6 +121,10 @@ class FigureProcess:
             exchange.stop()
         child, self._child = self._child, None
         if child is None:
+            return
+        if self.scenario is None:  # still importing, nothing to finish: no need to wait
+            child.kill()
+            child.communicate()
             return
         try:
             child.communicate(b"", timeout=CLOSE_TIMEOUT_S)
@@ -165,14 +187,17 @@ def _warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png", dpi=20)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Child side: prepare the figure module of ``argv[0]``, wait for the run, draw it."""
+def main() -> int:
+    """Child side: import matplotlib, read the scenario, import its figure module, wait for
+    the run, draw it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    (scenario,) = sys.argv[1:] if argv is None else argv
     from pfdem.plots.run_figures import draw_finished_run, figure_module
 
-    figure_module(scenario)
     _warm_up()
+    scenario = sys.stdin.buffer.readline().decode().strip()
+    if not scenario:  # closed before the run was set up
+        return 0
+    figure_module(scenario)
     data = sys.stdin.buffer.read()
     if not data:  # the run stopped before its end
         return 0
@@ -180,6 +205,32 @@ def main(argv: list[str] | None = None) -> int:
     written = draw_finished_run(run_dir, record)
     sys.stdout.write(json.dumps([str(p) for p in written]))
     return 0
+
+
+_early: FigureProcess | None = None
+
+
+def start_early() -> None:
+    """Start a figure process for the run that this command is about to set up, where a
+    second core is free (:func:`~pfdem.thread_policy.usable_cores`); the runner takes it
+    (:func:`take_early`). Called first thing by ``pfdem run``, so that the child's
+    matplotlib import runs beside the run's own imports."""
+    global _early
+    from pfdem.thread_policy import usable_cores
+
+    if _early is not None or usable_cores() < 2:
+        return
+    try:
+        _early = FigureProcess()
+    except OSError:  # no interpreter to start: the runner decides again
+        _early = None
+
+
+def take_early() -> FigureProcess | None:
+    """The process :func:`start_early` started, if any (once; the caller closes it)."""
+    global _early
+    early, _early = _early, None
+    return early
 
 
 if __name__ == "__main__":

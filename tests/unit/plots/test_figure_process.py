@@ -88,3 +88,46 @@ def test_pfdem_run_never_imports_matplotlib_in_its_own_process(tmp_path):
     )
     assert done.stdout.strip().splitlines()[-1] == "0 []"
     assert sorted(p.name for p in (tmp_path / "run" / "figures").iterdir())
+
+
+def test_pfdem_run_starts_its_figure_process_before_numba_and_it_draws_the_same(tmp_path):
+    script = (
+        "import json, sys\n"
+        "import pfdem.thread_policy as policy\n"
+        "policy.usable_cores = lambda: 2  # a free core, whatever the machine's load\n"
+        "import pfdem.plots.figure_process as fp\n"
+        "init, started = fp.FigureProcess.__init__, []\n"
+        "def spy(self, scenario=None):\n"
+        "    started.append(['numba' in sys.modules, scenario])\n"
+        "    init(self, scenario)\n"
+        "fp.FigureProcess.__init__ = spy\n"
+        "from pfdem.cli import main\n"
+        f"code = main(['run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'child')!r}, "
+        f"'--no-progress', *{['--set=' + s for s in SHORT]!r}])\n"
+        "print(json.dumps([code, started]))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True
+    )
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [0, [[False, None]]]
+    child = tmp_path / "child"
+    assert json.loads((child / "meta.json").read_text())["figures_drawn_by"] == "child process"
+    here = pfdem.run(EXAMPLE, tmp_path / "here", SHORT).out_dir
+    drawn = sorted(p.name for p in (child / "figures").iterdir())
+    assert drawn and drawn == sorted(p.name for p in (here / "figures").iterdir())
+    for name in drawn:
+        assert (child / "figures" / name).read_bytes() == (here / "figures" / name).read_bytes()
+
+
+def test_an_early_figure_process_is_killed_when_the_run_draws_no_figures(tmp_path, monkeypatch):
+    import pfdem.plots.figure_process as figure_process
+
+    monkeypatch.setattr("pfdem.thread_policy.usable_cores", lambda: 2)
+    figure_process.start_early()
+    early = figure_process._early
+    assert early is not None and early._child is not None
+    child = early._child
+    pfdem.run(EXAMPLE, tmp_path / "run", [*SHORT, "output.figures=false"], figures_in_child=True)
+    assert figure_process.take_early() is None
+    assert child.returncode is not None  # ended, not left behind
+    assert not sorted((tmp_path / "run" / "figures").iterdir())
