@@ -6,6 +6,7 @@ Each subcommand lives with the part of the package it drives; this module only w
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import shlex
 import sys
@@ -72,7 +73,16 @@ def _run_main(args: argparse.Namespace) -> int:
     from pfdem.plots.figure_process import start_early
 
     start_early()  # before numba and scipy: its matplotlib import overlaps theirs
-    from pfdem.api import resume, run
+    # The run's imports (numba, scipy) make ~10^5 objects that live to the end: the cyclic
+    # collector's passes over them while importing find nothing to free (three full passes,
+    # ~0.2 s of the main job), so it is off for the imports and they are frozen out of it.
+    gc.disable()
+    try:
+        import pfdem.driver.runner  # noqa: F401
+        from pfdem.api import resume, run
+    finally:
+        gc.freeze()
+        gc.enable()
 
     progress = False if args.no_progress else None
     if args.resume is not None:
@@ -201,6 +211,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"pfdem: the run failed: {exc}", file=sys.stderr)
             return 4
         raise
+    finally:
+        # the interpreter's exit then frees by reference count only, instead of a collection
+        # over every object of numba, scipy and matplotlib (0.2-0.3 s measured)
+        gc.freeze()
     return code
 
 

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 from pfdem.io.run_data import RunRecord
 from pfdem.io.run_folder import RunFolder
+from pfdem.plots.figure_process import import_figure_modules
 
 if TYPE_CHECKING:
     from pfdem.plots.figure_process import FigureProcess
@@ -35,7 +36,7 @@ class FigureStep:
         self._t0 = 0.0
         self._error: Exception | None = None
         if child is None:  # imported before the clock starts, as in the figure process
-            from pfdem.plots.run_figures import draw_finished_run  # noqa: F401
+            import_figure_modules()
 
     def start(self, record: RunRecord | None) -> None:
         """Start the figures of ``record`` (the run's results in memory); with None they are

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import gc
 import logging
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -149,6 +150,23 @@ def _record_failure(
     )
 
 
+@contextlib.contextmanager
+def _existing_objects_frozen() -> Iterator[None]:
+    """Inside the block the cyclic garbage collector skips the objects that existed when it
+    began (``gc.freeze``): the modules, the config, the scenario. Its full passes over them
+    found nothing to free and cost ~0.1 s of the main job's stepping and figures. Unfrozen
+    at the end (garbage from before the block is collectable again: a campaign worker
+    running many cases keeps no leak), unless objects were frozen already (``pfdem run``
+    freezes its imports, and a caller's freeze is not undone)."""
+    frozen_before = gc.get_freeze_count() > 0
+    gc.freeze()
+    try:
+        yield
+    finally:
+        if not frozen_before:
+            gc.unfreeze()
+
+
 def _run(
     config: Config,
     scenario: Scenario,
@@ -159,29 +177,30 @@ def _run(
 ) -> RunResult:
     """Step, then start the figures while the last files are written
     (:mod:`pfdem.driver.figure_step`); ``summary.json`` once every file is on disk."""
-    drawing = FigureStep(folder, figures) if config.output.figures else None
-    try:
-        sim.run(fresh=fresh, wait_for_files=False)
+    with _existing_objects_frozen():
         try:
-            summary = _summary(scenario, sim)
-            if drawing is not None:
-                drawing.start(sim.run_record(summary))
-        except BaseException:
-            sim.abandon_files()
+            sim.run(fresh=fresh, wait_for_files=False)
+            try:
+                summary = _summary(scenario, sim)
+                drawing = FigureStep(folder, figures) if config.output.figures else None
+                if drawing is not None:
+                    drawing.start(sim.run_record(summary))
+            except BaseException:
+                sim.abandon_files()
+                raise
+            t0 = time.perf_counter()
+            sim.wait_for_files()
+            files_wait = time.perf_counter() - t0
+        except BaseException as exc:
+            try:
+                _record_failure(scenario, sim, folder, exc)
+            except OSError:
+                log.exception("could not record the failure in %s", folder.path)
             raise
-        t0 = time.perf_counter()
-        sim.wait_for_files()
-        files_wait = time.perf_counter() - t0
-    except BaseException as exc:
-        try:
-            _record_failure(scenario, sim, folder, exc)
-        except OSError:
-            log.exception("could not record the failure in %s", folder.path)
-        raise
-    folder.write_summary(summary)
-    folder.update_meta(status=summary["status"], finished=now_iso(), files_wait_s=files_wait)
-    if drawing is not None:
-        drawing.finish()
+        folder.write_summary(summary)
+        folder.update_meta(status=summary["status"], finished=now_iso(), files_wait_s=files_wait)
+        if drawing is not None:
+            drawing.finish()
     return RunResult(folder.path, summary)
 
 

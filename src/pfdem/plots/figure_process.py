@@ -24,6 +24,7 @@ with the child's error output.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import pickle
@@ -176,6 +177,20 @@ class _Exchange:
         self.child.wait()
 
 
+def import_figure_modules() -> None:
+    """Import matplotlib and the drawing code, the cyclic garbage collector off meanwhile
+    and the new objects then frozen out of it (they live to the end; its passes over them
+    while importing freed nothing)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        import pfdem.plots.run_figures  # noqa: F401
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
+
+
 def _warm_up() -> None:
     """Draw a small figure into memory: loads the fonts and the Agg canvas once."""
     import io
@@ -191,6 +206,7 @@ def main() -> int:
     """Child side: import matplotlib, read the scenario, import its figure module, wait for
     the run, draw it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import_figure_modules()
     from pfdem.plots.run_figures import draw_finished_run, figure_module
 
     _warm_up()
@@ -204,6 +220,7 @@ def main() -> int:
     run_dir, record = pickle.loads(data)
     written = draw_finished_run(run_dir, record)
     sys.stdout.write(json.dumps([str(p) for p in written]))
+    gc.freeze()  # the exit frees by reference count, no collection over matplotlib's objects
     return 0
 
 
