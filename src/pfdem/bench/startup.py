@@ -1,8 +1,15 @@
-"""Where the main job's wall time goes besides the physics: start-up imports and figures.
+"""Time to solution of the main job: ``pfdem run examples/indentation.toml``, the whole command.
 
-``pfdem run examples/indentation.toml`` runs in a fresh interpreter under ``python -X
-importtime`` (what a user's command pays; the OS file cache and numba's cache are warm).
-Three times of that one run are compared:
+Issue 11 asks for the default indentation run 3× faster in time to solution: the command took
+≈ 4 s on a quiet machine when the issue was filed, so its budget is 4/3 s
+(:data:`COMMAND_BUDGET_S`), wall time of the whole command as a user runs it (a fresh
+interpreter, the OS file cache and numba's cache warm), figures included. The benchmark runs
+the command :data:`REPEATS` times and passes when the best wall time is within the budget
+(best of several, like the other entries' timings: the load of a shared machine only ever
+adds time). It fails on a loaded machine: the budget is the issue's, for a quiet one.
+
+One more run, under ``python -X importtime``, gives the split, printed beside the verdict
+(not part of it):
 
 - imports: the sum of the top-level entries of the import-time report of the command's
   process, i.e. every module import on its critical path, lazy ones included (numba's
@@ -12,16 +19,15 @@ Three times of that one run are compared:
   the run, off that path (its cost shows in the command's CPU time, reported too); on a
   loaded machine the run draws them itself and the import counts here
   (``figures_drawn_by``);
-- physics: ``wall_time_s`` of ``summary.json`` (the stepping loop with its outputs);
+- physics: ``wall_time_s`` of ``summary.json`` (the stepping loop, its outputs queued);
+- files_wait: ``files_wait_s`` of ``meta.json`` (the wait for the last queued files after
+  the figures were started);
 - figures: ``figures_wall_time_s`` of ``meta.json`` (from the end of the stepping until the
   figures are on disk: handing the record over, drawing and saving).
 
-The ratios imports/physics and figures/physics are what the benchmark reports, with
-targets; before issue 11 they were about 1.4 and 1.5 (imports 1.4 s, figures 1.5 s,
-physics about 1 s on a quiet machine). The issue's goal for the whole command, 3× faster
-than its ≈ 4 s (quiet machine), is reported beside them (``issue_goal_command_s``,
-``issue_goal_met``) but not made a target: the wall time of one command depends on the
-machine's load, the ratios much less.
+Before this benchmark measured the command, it passed on (imports + figures)/physics
+≤ 1.25, a ratio that grows when the physics gets faster; ``imports_over_physics`` and
+``figures_over_physics`` are still reported.
 """
 
 from __future__ import annotations
@@ -36,14 +42,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-IMPORT_RATIO_TARGET = 0.75
-"""Start-up imports at most 3/4 of the physics time of the same run."""
-FIGURE_RATIO_TARGET = 0.5
-"""Figures at most half of the physics time of the same run."""
 ISSUE_COMMAND_S = 4.0
 """The whole command on a quiet machine when issue 11 was filed [s]."""
 ISSUE_GOAL_SPEEDUP = 3.0
-"""Issue 11's goal for the main job."""
+"""Issue 11's goal for the main job: 3× faster in time to solution."""
+COMMAND_BUDGET_S = ISSUE_COMMAND_S / ISSUE_GOAL_SPEEDUP
+"""The budget of the whole command [s]."""
+REPEATS = 3
+"""Timed runs of the command; the best wall time is compared with the budget."""
 
 _TOP_LEVEL = re.compile(r"^import time:\s+\d+ \|\s+(\d+) \| (\S+)$")
 
@@ -63,63 +69,84 @@ def _root() -> Path:
     return Path(__file__).resolve().parents[3]
 
 
-def startup_benchmark(quick: bool = False) -> dict[str, Any]:
-    """Imports and figures of the main job as ratios of its physics time (one run)."""
+def _command(quick: bool, out: Path, importtime: bool = False) -> list[str]:
     overrides = ["--set", "run.end_time_s=21600"] if quick else []
+    profile = ["-X", "importtime"] if importtime else []
+    config = str(_root() / "examples" / "indentation.toml")
+    return [
+        sys.executable,
+        *profile,
+        *["-m", "pfdem.cli", "run", config, "--out", str(out), "--force", "--no-progress"],
+        *overrides,
+    ]
+
+
+def _timed(command: list[str]) -> tuple[float, float, str]:
+    """Wall and CPU time (user + system of the command and its figure process) of one run,
+    and its error output."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        tail = done.stderr.strip().splitlines()[-5:]
+        raise RuntimeError(f"the main job failed (exit {done.returncode}): {tail}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, done.stderr
+
+
+def startup_result(
+    walls: list[float], cpus: list[float], split: dict[str, Any], quick: bool
+) -> dict[str, Any]:
+    """The benchmark's result from the timed runs' wall and CPU times and the split of the
+    profiled run (``imports_s``, ``physics_s``, ``figures_s``, ...): passed when the best
+    wall time is within :data:`COMMAND_BUDGET_S` (no verdict in quick mode)."""
+    best = min(walls)
+    physics = float(split["physics_s"])
+    return {
+        "value": best,
+        "unit": f"s wall, the whole command (best of {len(walls)})",
+        "baseline": COMMAND_BUDGET_S,
+        "baseline_is": (
+            f"issue 11's budget: the issue-era command ({ISSUE_COMMAND_S:g} s, quiet machine) "
+            f"/ {ISSUE_GOAL_SPEEDUP:g}"
+        ),
+        "ratio": best / COMMAND_BUDGET_S,
+        "target": 1.0,
+        "passed": None if quick else best <= COMMAND_BUDGET_S,
+        "config": "examples/indentation.toml" + (" (quick: 6 h simulated)" if quick else ""),
+        "command_wall_s": walls,
+        "command_cpu_s": cpus,
+        "command_cpu_is": "user + system of the command and its figure process",
+        "speedup_vs_issue_era": ISSUE_COMMAND_S / best,
+        **split,
+        "imports_over_physics": float(split["imports_s"]) / physics,
+        "figures_over_physics": float(split["figures_s"]) / physics,
+        "split_from": "one more run under python -X importtime",
+        "figures_from": "memory (the run's own arrays, no snapshot re-read)",
+    }
+
+
+def startup_benchmark(quick: bool = False) -> dict[str, Any]:
+    """The main job's whole command against issue 11's budget (best of :data:`REPEATS`),
+    with the split of one profiled run."""
+    walls: list[float] = []
+    cpus: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
-        command = [
-            sys.executable,
-            "-X",
-            "importtime",
-            "-m",
-            "pfdem.cli",
-            "run",
-            str(_root() / "examples" / "indentation.toml"),
-            "--out",
-            str(out),
-            "--no-progress",
-            *overrides,
-        ]
-        children = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        done = subprocess.run(command, capture_output=True, text=True, check=False)
-        wall = time.perf_counter() - t0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (after.ru_utime - children.ru_utime) + (after.ru_stime - children.ru_stime)
-        if done.returncode != 0:
-            tail = done.stderr.strip().splitlines()[-5:]
-            raise RuntimeError(f"the main job failed (exit {done.returncode}): {tail}")
+        for _ in range(1 if quick else REPEATS):
+            wall, cpu, _ = _timed(_command(quick, out))
+            walls.append(wall)
+            cpus.append(cpu)
+        _, _, report = _timed(_command(quick, out, importtime=True))
         summary = json.loads((out / "summary.json").read_text())
         meta = json.loads((out / "meta.json").read_text())
-    imports = top_level_import_s(done.stderr)
-    physics = float(summary["wall_time_s"])
-    figures = float(meta["figures_wall_time_s"])
-    import_ratio, figure_ratio = imports / physics, figures / physics
-    passed = None
-    if not quick:  # 6 simulated hours: too little physics for the ratios to mean much
-        passed = import_ratio <= IMPORT_RATIO_TARGET and figure_ratio <= FIGURE_RATIO_TARGET
-    return {
-        "value": imports + figures,
-        "unit": "s wall (imports + figures)",
-        "baseline": physics,
-        "baseline_is": "physics (summary wall_time_s) of the same run",
-        "ratio": (imports + figures) / physics,
-        "target": IMPORT_RATIO_TARGET + FIGURE_RATIO_TARGET,
-        "passed": passed,
-        "config": "examples/indentation.toml" + (" (quick: 6 h simulated)" if quick else ""),
-        "imports_s": imports,
-        "figures_s": figures,
-        "physics_s": physics,
-        "command_wall_s": wall,
-        "command_cpu_s": cpu,
-        "command_cpu_is": "user + system of the command and its figure process",
-        "issue_goal_command_s": ISSUE_COMMAND_S / ISSUE_GOAL_SPEEDUP,
-        "issue_goal_met": wall <= ISSUE_COMMAND_S / ISSUE_GOAL_SPEEDUP,
-        "import_ratio": import_ratio,
-        "import_ratio_target": IMPORT_RATIO_TARGET,
-        "figure_ratio": figure_ratio,
-        "figure_ratio_target": FIGURE_RATIO_TARGET,
-        "figures_from": "memory (the run's own arrays, no snapshot re-read)",
+    split = {
+        "imports_s": top_level_import_s(report),
+        "physics_s": float(summary["wall_time_s"]),
+        "files_wait_s": meta.get("files_wait_s"),
+        "figures_s": float(meta["figures_wall_time_s"]),
         "figures_drawn_by": meta.get("figures_drawn_by"),
     }
+    return startup_result(walls, cpus, split, quick)

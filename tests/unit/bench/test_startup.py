@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pfdem.bench as bench
-from pfdem.bench.startup import top_level_import_s
+from pfdem.bench.startup import COMMAND_BUDGET_S, startup_result, top_level_import_s
 
 REPORT = """\
 import time: self [us] | cumulative | imported package
@@ -36,3 +36,26 @@ def test_import_time_of_a_real_report_is_positive_and_below_the_wall_time() -> N
 
 def test_startup_benchmark_is_registered_by_default() -> None:
     assert "main_job_startup" in bench.benchmark_names()
+
+
+def _split(imports: float, physics: float, figures: float) -> dict[str, object]:
+    return {
+        "imports_s": imports,
+        "physics_s": physics,
+        "files_wait_s": 0.0,
+        "figures_s": figures,
+        "figures_drawn_by": "child process",
+    }
+
+
+def test_the_verdict_is_the_best_command_wall_time_against_the_issue_budget() -> None:
+    # imports and figures twice the physics, yet within budget: time to solution is met
+    fast = startup_result([1.5, 1.3, 1.4], [2.0, 2.0, 2.0], _split(0.4, 0.2, 0.4), quick=False)
+    assert fast["passed"] is True and fast["value"] == 1.3
+    assert fast["baseline"] == COMMAND_BUDGET_S == 4.0 / 3.0
+    assert abs(fast["speedup_vs_issue_era"] - 4.0 / 1.3) < 1e-12
+    assert fast["imports_over_physics"] == 2.0
+    # small imports and figures next to a long physics: still the whole command that counts
+    slow = startup_result([2.5, 2.4, 2.6], [3.0, 3.0, 3.0], _split(0.1, 2.0, 0.1), quick=False)
+    assert slow["passed"] is False and slow["ratio"] == 2.4 / COMMAND_BUDGET_S
+    assert startup_result([2.5], [3.0], _split(0.1, 2.0, 0.1), quick=True)["passed"] is None
