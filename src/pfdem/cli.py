@@ -73,16 +73,18 @@ def _run_main(args: argparse.Namespace) -> int:
     from pfdem.plots.figure_process import start_early
 
     start_early()  # before numba and scipy: its matplotlib import overlaps theirs
-    # The run's imports (numba, scipy) make ~10^5 objects that live to the end: the cyclic
-    # collector's passes over them while importing find nothing to free (three full passes,
-    # ~0.2 s of the main job), so it is off for the imports and they are frozen out of it.
-    gc.disable()
-    try:
-        import pfdem.driver.runner  # noqa: F401
-        from pfdem.api import resume, run
-    finally:
-        gc.freeze()
-        gc.enable()
+    if _own_process:
+        # The run's imports (numba, scipy) make ~10^5 objects that live to the end: the
+        # cyclic collector's passes over them while importing free nothing (three full
+        # passes, ~0.2 s of the main job), so it is off for the imports and they are frozen
+        # out of it for good (this process ends with the command).
+        gc.disable()
+        try:
+            import pfdem.driver.runner  # noqa: F401
+        finally:
+            gc.freeze()
+            gc.enable()
+    from pfdem.api import resume, run
 
     progress = False if args.no_progress else None
     if args.resume is not None:
@@ -211,12 +213,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"pfdem: the run failed: {exc}", file=sys.stderr)
             return 4
         raise
-    finally:
-        # the interpreter's exit then frees by reference count only, instead of a collection
-        # over every object of numba, scipy and matplotlib (0.2-0.3 s measured)
-        gc.freeze()
     return code
 
 
+_own_process = False
+"""True in the ``pfdem`` command (:func:`console_main`), False when :func:`main` is called
+from Python: the garbage-collector settings are for a process that ends with the command."""
+
+
+def console_main() -> int:
+    """The ``pfdem`` command (and ``python -m pfdem.cli``): :func:`main` in a process of its
+    own, whose imports ``pfdem run`` keeps out of the cyclic garbage collector, and which
+    exits with every object frozen (``gc.freeze``): the interpreter's exit then frees by
+    reference count only, instead of a collection over every object of numba, scipy and
+    matplotlib (0.2-0.3 s measured)."""
+    global _own_process
+    _own_process = True
+    try:
+        return main()
+    finally:
+        gc.freeze()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console_main())

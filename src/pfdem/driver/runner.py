@@ -9,12 +9,13 @@ validated, arrays allocated). A resume checks config.toml against the checkpoint
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
 import datetime as _dt
 import gc
 import logging
 import time
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,7 +30,14 @@ from pfdem.driver.resume_checks import (
 )
 from pfdem.driver.simulation import Simulation
 from pfdem.io.lock import RunFolderError, RunFolderLock
-from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
+from pfdem.io.run_folder import (
+    CONFIG_FILE,
+    SUMMARY_FILE,
+    RunFolder,
+    base_meta,
+    git_hash,
+    now_iso,
+)
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
 from pfdem.thread_policy import usable_cores
@@ -256,6 +264,7 @@ def run_scenario(
             folder.remove_orphan_tmp_files()
             warnings = check_config(config)
             figures = _figure_process(config, figures_in_child)
+            git = _in_background(git_hash)  # two git commands (~50 ms) beside the build
             t0 = time.perf_counter()
             scenario = build_scenario(config)
             log.info("built %s in %.2f s", config.run.scenario, time.perf_counter() - t0)
@@ -265,7 +274,7 @@ def run_scenario(
                 lock.release()
                 _remove_empty(path)
             raise
-        meta = base_meta(command, config.run.seed, config.run.scenario)
+        meta = base_meta(command, config.run.seed, config.run.scenario, git.result())
         meta["config_digest"] = config.digest()
         if warnings:
             meta["warnings"] = warnings
@@ -274,6 +283,15 @@ def run_scenario(
         if figures is not None:
             figures.close()
         lock.release()
+
+
+def _in_background(fn: Callable[[], str]) -> cf.Future[str]:
+    """``fn()`` in a thread of its own (the thread ends with it)."""
+    pool = cf.ThreadPoolExecutor(1, thread_name_prefix="pfdem-meta")
+    try:
+        return pool.submit(fn)
+    finally:
+        pool.shutdown(wait=False)
 
 
 def _remove_empty(path: Path) -> None:

@@ -312,10 +312,13 @@ def _as_3d(values: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asfortranarray(values)
 
 
-def base_meta(command: str | None, seed: int, scenario: str) -> dict[str, Any]:
+def base_meta(
+    command: str | None, seed: int, scenario: str, git: str | None = None
+) -> dict[str, Any]:
+    """meta.json of a new run; ``git``: its :func:`git_hash` if already known."""
     return {
         "pfdem_version": __version__,
-        "git_hash": git_hash(),
+        "git_hash": git_hash() if git is None else git,
         "command": command or "pfdem.run(...)",
         "seed": seed,
         "scenario": scenario,

@@ -34,8 +34,10 @@ import sys
 import threading
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING
 
-from pfdem.io.run_data import RunRecord
+if TYPE_CHECKING:  # not imported: pfdem run starts this process before numpy is imported
+    from pfdem.io.run_data import RunRecord
 
 CLOSE_TIMEOUT_S = 10.0
 """How long :meth:`FigureProcess.close` waits for the child to exit before killing it."""

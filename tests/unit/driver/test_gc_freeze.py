@@ -1,6 +1,7 @@
 """The cyclic garbage collector skips the objects that exist before the first step, during
-the run only when called through the API (nothing stays frozen: no leak in a campaign
-worker), and for good in ``pfdem run`` (its imports, and everything at its exit)."""
+the run only when called through the API or ``pfdem.cli.main`` (nothing stays frozen: no
+leak in a campaign worker or a test session), and for good in the ``pfdem run`` command (its
+imports, and everything at its exit)."""
 
 from __future__ import annotations
 
@@ -23,6 +24,27 @@ SHORT = [
     "output.vtk=false",
     "output.progress=false",
 ]
+
+
+def test_main_called_from_python_leaves_nothing_frozen(tmp_path):
+    if gc.get_freeze_count():
+        pytest.skip("objects already frozen in this test process")
+    from pfdem.cli import main
+
+    assert (
+        main(
+            [
+                "run",
+                str(EXAMPLE),
+                "--out",
+                str(tmp_path / "run"),
+                "--no-progress",
+                *[f"--set={s}" for s in SHORT],
+            ]
+        )
+        == 0
+    )
+    assert gc.get_freeze_count() == 0 and gc.isenabled()
 
 
 def test_an_api_run_freezes_during_the_run_only(tmp_path, monkeypatch):
@@ -50,9 +72,10 @@ def test_pfdem_run_freezes_its_imports_and_everything_at_its_exit(tmp_path):
         "    seen.append([gc.get_freeze_count(), gc.isenabled()])\n"
         "    return step(self, fresh)\n"
         "Simulation._step_to_end = watched\n"
-        "from pfdem.cli import main\n"
-        f"code = main(['run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'run')!r}, "
-        f"'--no-progress', *{['--set=' + s for s in SHORT]!r}])\n"
+        "from pfdem.cli import console_main\n"
+        f"sys.argv = ['pfdem', 'run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'run')!r}, "
+        f"'--no-progress', *{['--set=' + s for s in SHORT]!r}]\n"
+        "code = console_main()\n"
         "print(json.dumps([code, seen, gc.isenabled(), len(gc.get_objects())]))\n"
     )
     done = subprocess.run(
