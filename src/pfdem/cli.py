@@ -70,9 +70,18 @@ def _add_run_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_main(args: argparse.Namespace) -> int:
-    from pfdem.plots.figure_process import start_early
+    from pfdem.plots.figure_process import start_early, take_early
 
     start_early()  # before numba and scipy: its matplotlib import overlaps theirs
+    try:
+        return _run_command(args)
+    finally:
+        unused = take_early()  # refused before the run took it (bad input): stopped now
+        if unused is not None:
+            unused.close()
+
+
+def _run_command(args: argparse.Namespace) -> int:
     if _own_process:
         # The run's imports (numba, scipy) make ~10^5 objects that live to the end: the
         # cyclic collector's passes over them while importing free nothing (three full

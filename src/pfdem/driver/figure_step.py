@@ -36,14 +36,17 @@ class FigureStep:
         self._t0 = 0.0
         self._error: Exception | None = None
         if child is None:  # imported before the clock starts, as in the figure process
-            import_figure_modules()
+            try:
+                import_figure_modules()
+            except Exception as exc:  # raised by finish(), once the results are written
+                self._error = exc
 
     def start(self, record: RunRecord | None) -> None:
         """Start the figures of ``record`` (the run's results in memory); with None they are
         drawn from the folder by :meth:`finish`."""
         self._t0 = time.perf_counter()
         self._record = record
-        if record is None:
+        if record is None or self._error is not None:
             return
         if self.child is not None:
             self.child.start_drawing(self.folder.path, record)

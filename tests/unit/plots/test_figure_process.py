@@ -131,3 +131,22 @@ def test_an_early_figure_process_is_killed_when_the_run_draws_no_figures(tmp_pat
     assert figure_process.take_early() is None
     assert child.returncode is not None  # ended, not left behind
     assert not sorted((tmp_path / "run" / "figures").iterdir())
+
+
+def test_a_run_refused_for_bad_input_stops_its_early_figure_process(tmp_path, monkeypatch):
+    import pfdem.plots.figure_process as figure_process
+    from pfdem.cli import main
+
+    started: list[FigureProcess] = []
+    init = FigureProcess.__init__
+
+    def spy(self, scenario=None):  # type: ignore[no-untyped-def]
+        init(self, scenario)
+        started.append(self)
+
+    monkeypatch.setattr("pfdem.thread_policy.usable_cores", lambda: 2)
+    monkeypatch.setattr(FigureProcess, "__init__", spy)
+    bad = ["--set", "run.end_time_s=-1"]
+    assert main(["run", str(EXAMPLE), "--out", str(tmp_path / "run"), *bad]) == 2
+    assert len(started) == 1 and started[0]._child is None  # closed
+    assert figure_process.take_early() is None
