@@ -6,6 +6,7 @@ Each subcommand lives with the part of the package it drives; this module only w
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import shlex
 import sys
@@ -15,8 +16,6 @@ from pathlib import Path
 from pfdem import __version__
 from pfdem.cli_args import add_overrides_argument
 from pfdem.config import ConfigError
-from pfdem.diffusion import LinearSolverError
-from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.io.lock import RunFolderError
 
 log = logging.getLogger("pfdem")
@@ -71,6 +70,29 @@ def _add_run_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_main(args: argparse.Namespace) -> int:
+    from pfdem.plots.figure_process import start_early, take_early
+
+    start_early()  # before numba and scipy: its matplotlib import overlaps theirs
+    try:
+        return _run_command(args)
+    finally:
+        unused = take_early()  # refused before the run took it (bad input): stopped now
+        if unused is not None:
+            unused.close()
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    if _own_process:
+        # The run's imports (numba, scipy) make ~10^5 objects that live to the end: the
+        # cyclic collector's passes over them while importing free nothing (three full
+        # passes, ~0.2 s of the main job), so it is off for the imports and they are frozen
+        # out of it for good (this process ends with the command).
+        gc.disable()
+        try:
+            import pfdem.driver.runner  # noqa: F401
+        finally:
+            gc.freeze()
+            gc.enable()
     from pfdem.api import resume, run
 
     progress = False if args.no_progress else None
@@ -189,6 +211,8 @@ def _run_failure_types() -> tuple[type[BaseException], ...]:
     """Errors that end a run that had started (exit 4): divergence, solver, DEM, coupling."""
     from pfdem.coupling.pf_to_dem import GrainDetectionError
     from pfdem.dem.equilibrium import EquilibriumError
+    from pfdem.diffusion import LinearSolverError
+    from pfdem.driver.simulation import SimulationDivergedError
 
     return (SimulationDivergedError, LinearSolverError, EquilibriumError, GrainDetectionError)
 
@@ -221,5 +245,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
+_own_process = False
+"""True in the ``pfdem`` command (:func:`console_main`), False when :func:`main` is called
+from Python: the garbage-collector settings are for a process that ends with the command."""
+
+
+def console_main() -> int:
+    """The ``pfdem`` command (and ``python -m pfdem.cli``): :func:`main` in a process of its
+    own, whose imports ``pfdem run`` keeps out of the cyclic garbage collector, and which
+    exits with every object frozen (``gc.freeze``): the interpreter's exit then frees by
+    reference count only, instead of a collection over every object of numba, scipy and
+    matplotlib (0.2-0.3 s measured)."""
+    global _own_process
+    _own_process = True
+    try:
+        return main()
+    finally:
+        gc.freeze()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console_main())

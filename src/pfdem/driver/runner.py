@@ -9,15 +9,18 @@ validated, arrays allocated). A resume checks config.toml against the checkpoint
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
 import datetime as _dt
+import gc
 import logging
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pfdem.config import Config, ConfigError, load_config
+from pfdem.driver.figure_step import FigureStep
 from pfdem.driver.preflight import check_config, check_steps
 from pfdem.driver.result import RunResult
 from pfdem.driver.resume_checks import (
@@ -27,7 +30,14 @@ from pfdem.driver.resume_checks import (
 )
 from pfdem.driver.simulation import Simulation
 from pfdem.io.lock import RunFolderError, RunFolderLock
-from pfdem.io.run_folder import CONFIG_FILE, SUMMARY_FILE, RunFolder, base_meta, now_iso
+from pfdem.io.run_folder import (
+    CONFIG_FILE,
+    SUMMARY_FILE,
+    RunFolder,
+    base_meta,
+    git_hash,
+    now_iso,
+)
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
 from pfdem.thread_policy import usable_cores
@@ -88,30 +98,32 @@ def _simulation(
 
 
 def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | None:
-    """The child that will draw the figures, started now so that its imports overlap the
-    run (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked
-    so, or when no second core is free (:func:`~pfdem.thread_policy.usable_cores`, the rule of
+    """The child that will draw the figures, started now (or taken from ``pfdem run``'s
+    :func:`~pfdem.plots.figure_process.start_early`) so that its imports overlap the run
+    (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked so,
+    or when no second core is free (:func:`~pfdem.thread_policy.usable_cores`, the rule of
     the kernel threads; on a loaded machine the child would only compete with the run for a
     core and add its own start-up).
     """
-    if not (figures_in_child and config.output.figures) or usable_cores() < 2:
-        return None
-    from pfdem.plots.figure_process import FigureProcess
+    from pfdem.plots.figure_process import FigureProcess, take_early
 
+    early = take_early()
+    if not (figures_in_child and config.output.figures) or usable_cores() < 2:
+        if early is not None:
+            early.close()
+        return None
     try:
+        if early is not None:
+            early.prepare(config.run.scenario)
+            return early
         return FigureProcess(config.run.scenario)
     except OSError as exc:  # no interpreter to start: the run draws them itself
         log.warning("figures drawn in the run's process: no figure process (%s)", exc)
         return None
 
 
-def _finish(
-    config: Config,
-    scenario: Scenario,
-    sim: Simulation,
-    folder: RunFolder,
-    figures: FigureProcess | None,
-) -> RunResult:
+def _summary(scenario: Scenario, sim: Simulation) -> dict[str, Any]:
+    """The results of a run that reached its end (what ``summary.json`` gets)."""
     summary: dict[str, Any] = {
         "status": "completed" if sim.stop_reason != "max_steps reached" else "max_steps_reached",
         "stop_reason": sim.stop_reason,
@@ -121,21 +133,7 @@ def _finish(
         "mass_balance_relative_error": sim.mass_balance_error(),
     }
     summary.update(scenario.summary(sim.rows))
-    folder.write_summary(summary)
-    folder.update_meta(status=summary["status"], finished=now_iso())
-    if config.output.figures:
-        if figures is None:  # imported before the clock starts, as in the figure process
-            from pfdem.plots.run_figures import draw_finished_run
-        t0 = time.perf_counter()
-        if figures is not None:
-            figures.draw(folder.path, sim.run_record(summary))
-        else:
-            draw_finished_run(folder.path, sim.run_record(summary))
-        folder.update_meta(
-            figures_wall_time_s=time.perf_counter() - t0,
-            figures_drawn_by="child process" if figures is not None else "run process",
-        )
-    return RunResult(folder.path, summary)
+    return summary
 
 
 def _record_failure(
@@ -160,6 +158,23 @@ def _record_failure(
     )
 
 
+@contextlib.contextmanager
+def _existing_objects_frozen() -> Iterator[None]:
+    """Inside the block the cyclic garbage collector skips the objects that existed when it
+    began (``gc.freeze``): the modules, the config, the scenario. Its full passes over them
+    found nothing to free and cost ~0.1 s of the main job's stepping and figures. Unfrozen
+    at the end (garbage from before the block is collectable again: a campaign worker
+    running many cases keeps no leak), unless objects were frozen already (``pfdem run``
+    freezes its imports, and a caller's freeze is not undone)."""
+    frozen_before = gc.get_freeze_count() > 0
+    gc.freeze()
+    try:
+        yield
+    finally:
+        if not frozen_before:
+            gc.unfreeze()
+
+
 def _run(
     config: Config,
     scenario: Scenario,
@@ -168,15 +183,33 @@ def _run(
     fresh: bool,
     figures: FigureProcess | None,
 ) -> RunResult:
-    try:
-        sim.run(fresh=fresh)
-    except BaseException as exc:
+    """Step, then start the figures while the last files are written
+    (:mod:`pfdem.driver.figure_step`); ``summary.json`` once every file is on disk."""
+    with _existing_objects_frozen():
         try:
-            _record_failure(scenario, sim, folder, exc)
-        except OSError:
-            log.exception("could not record the failure in %s", folder.path)
-        raise
-    return _finish(config, scenario, sim, folder, figures)
+            sim.run(fresh=fresh, wait_for_files=False)
+            try:
+                summary = _summary(scenario, sim)
+                drawing = FigureStep(folder, figures) if config.output.figures else None
+                if drawing is not None:
+                    drawing.start(sim.run_record(summary))
+            except BaseException:
+                sim.abandon_files()
+                raise
+            t0 = time.perf_counter()
+            sim.wait_for_files()
+            files_wait = time.perf_counter() - t0
+        except BaseException as exc:
+            try:
+                _record_failure(scenario, sim, folder, exc)
+            except OSError:
+                log.exception("could not record the failure in %s", folder.path)
+            raise
+        folder.write_summary(summary)
+        folder.update_meta(status=summary["status"], finished=now_iso(), files_wait_s=files_wait)
+        if drawing is not None:
+            drawing.finish()
+    return RunResult(folder.path, summary)
 
 
 def _start_fresh(
@@ -231,6 +264,7 @@ def run_scenario(
             folder.remove_orphan_tmp_files()
             warnings = check_config(config)
             figures = _figure_process(config, figures_in_child)
+            git = _in_background(git_hash)  # two git commands (~50 ms) beside the build
             t0 = time.perf_counter()
             scenario = build_scenario(config)
             log.info("built %s in %.2f s", config.run.scenario, time.perf_counter() - t0)
@@ -240,7 +274,7 @@ def run_scenario(
                 lock.release()
                 _remove_empty(path)
             raise
-        meta = base_meta(command, config.run.seed, config.run.scenario)
+        meta = base_meta(command, config.run.seed, config.run.scenario, git.result())
         meta["config_digest"] = config.digest()
         if warnings:
             meta["warnings"] = warnings
@@ -249,6 +283,15 @@ def run_scenario(
         if figures is not None:
             figures.close()
         lock.release()
+
+
+def _in_background(fn: Callable[[], str]) -> cf.Future[str]:
+    """``fn()`` in a thread of its own (the thread ends with it)."""
+    pool = cf.ThreadPoolExecutor(1, thread_name_prefix="pfdem-meta")
+    try:
+        return pool.submit(fn)
+    finally:
+        pool.shutdown(wait=False)
 
 
 def _remove_empty(path: Path) -> None:
