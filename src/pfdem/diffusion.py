@@ -37,11 +37,34 @@ from numpy.typing import NDArray
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of, envelope_work
 from pfdem.grid import Grid
+from pfdem.lagged_factor import LaggedFactor, LaggedFactors, ShiftedMatrix
 from pfdem.operators import FACE_MEANS, diffusion_matrix
 
 
 class LinearSolverError(RuntimeError):
     """The implicit solve failed (no convergence or a singular system)."""
+
+
+def extrapolated_guess(
+    unchanged: NDArray[np.float64], changes: list[NDArray[np.float64]]
+) -> NDArray[np.float64]:
+    """Start of a Krylov solve: ``u⁰ + Δs`` (``unchanged``) plus the diffusive change
+    extrapolated from the last two steps (``2d₋₁ - d₋₂``; ``d₋₁`` after one step, nothing
+    before). Only a guess: the stopping rule does not depend on it."""
+    if len(changes) >= 2:
+        return unchanged + (2.0 * changes[-1] - changes[-2])
+    if changes:
+        return unchanged + changes[-1]
+    return unchanged
+
+
+def exact_balance(
+    solution: NDArray[np.float64], rhs: NDArray[np.float64], mass: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """An iterate with ``Σ mass x = Σ rhs`` exactly: ``1ᵀK = 0`` on the diffusive block, so the
+    exact solution has that balance; the iteration's shortfall is spread uniformly."""
+    shortfall = float(np.sum(rhs) - np.dot(mass, solution))
+    return solution + shortfall / float(np.sum(mass))
 
 
 class DiffusionSolver(ABC):
@@ -68,6 +91,7 @@ class DiffusionSolver(ABC):
         self._active_index: NDArray[np.intp] = np.arange(0)
         self._active_volumes: NDArray[np.float64] = np.zeros(0)
         self._cache: OrderedDict[float, Any] = OrderedDict()
+        self._diagonal: NDArray[np.intp] = np.arange(0)
         self.factorisations = 0
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
@@ -76,8 +100,10 @@ class DiffusionSolver(ABC):
         self._matrix = matrix
         self._active_index = np.flatnonzero(matrix.diagonal() != 0.0)
         index = self._active_index
-        self._active_matrix = matrix[index][:, index].tocsr()
+        self._active_matrix = active = matrix[index][:, index].tocsr()
         self._active_volumes = self.volumes[index]
+        rows = np.repeat(np.arange(index.size), np.diff(active.indptr))
+        self._diagonal = np.flatnonzero(active.indices == rows)  # every K_ii < 0 is stored
         self._cache.clear()
 
     @property
@@ -97,6 +123,14 @@ class DiffusionSolver(ABC):
             raise RuntimeError("set_diffusivity must be called before solving")
         volumes = self._active_volumes
         return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
+
+    def _reactive_system(self, dt: float, reaction: NDArray[np.float64]) -> ShiftedMatrix:
+        """``V(1 + a) - θ Δt K`` on the diffusive cells (``reaction`` = ``a`` there), as
+        ``K`` scaled plus a diagonal (no matrix formed)."""
+        if self._active_matrix is None:
+            raise RuntimeError("set_diffusivity must be called before solving")
+        mass = self._active_volumes * (1.0 + reaction)
+        return ShiftedMatrix(self._active_matrix, -self.theta * dt, mass, self._diagonal)
 
     def _prepared(self, dt: float) -> Any:
         if dt in self._cache:
@@ -121,8 +155,11 @@ class DiffusionSolver(ABC):
         With ``reaction`` (``a ≥ 0`` per cell, dimensionless) the step solves
         ``(V(1 + a) - θΔt K) u¹ = V u⁰ + (1-θ)Δt K u⁰ + V Δs``, i.e. a linear sink
         ``-a u¹/Δt`` taken at the end of the step. That system changes with ``a``: LU
-        factorises it for this step only; AMG reuses the cached hierarchy of ``a = 0`` as
-        the preconditioner (the sink only adds to the diagonal).
+        solves it by CG preconditioned with the factor of an earlier step's reaction
+        (:mod:`pfdem.lagged_factor`); AMG reuses the cached hierarchy of ``a = 0`` as the
+        preconditioner (the sink only adds to the diagonal). Either stops at
+        ``reactive_tolerance`` / ``tolerance`` of the step's change, then makes the balance
+        ``Σ V((1 + a) u¹ - u⁰ - Δs) = 0`` exact.
         """
         _ = self.matrix  # raises before the first set_diffusivity
         fast = self._cache.get(dt) if self.theta == 1.0 and reaction is None else None
@@ -157,10 +194,10 @@ class DiffusionSolver(ABC):
                 if flat_reaction is None:
                     solution = self._solve(self._prepared(dt), rhs, volumes)
                 else:
-                    assert self._active_matrix is not None
-                    mass = volumes * (1.0 + flat_reaction[index])
-                    system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
-                    solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
+                    active_reaction = flat_reaction[index]
+                    mass = volumes * (1.0 + active_reaction)
+                    prepared = self._prepare_reactive(dt, active_reaction)
+                    solution = self._solve(prepared, rhs, mass)
             if not np.all(np.isfinite(solution)):
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
             if flat_reaction is not None:
@@ -175,7 +212,9 @@ class DiffusionSolver(ABC):
     def _prepare(self, system: sp.csr_matrix) -> Any: ...
 
     @abstractmethod
-    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any: ...
+    def _prepare_reactive(self, dt: float, reaction: NDArray[np.float64]) -> Any:
+        """What :meth:`_solve` needs for ``V(1 + a) - θΔtK`` (``reaction`` = ``a`` per
+        unknown of the system)."""
 
     @abstractmethod
     def _solve(
@@ -243,34 +282,94 @@ class DirectLUSolver(DiffusionSolver):
             )
         return spla.splu(system.tocsc(), permc_spec=ordering)
 
-    reactive_tolerance: ClassVar[float] = 1e-12
+    reactive_tolerance: ClassVar[float] = 1e-1
+    """Accuracy of the reactive solve relative to the step's change (the rule of
+    :func:`pfdem.multigrid.conjugate_gradient`: ``‖x - x*‖_D ≤ ‖r‖_{D⁻¹} ≤ tol ‖x - b/m‖_D``)."""
+    drift_limit: ClassVar[float] = 1.3
+    """Refactorise the lagged reactive factor beyond this bound on κ(M⁻¹A)
+    (:func:`pfdem.lagged_factor.reaction_drift`)."""
+    iteration_limit: ClassVar[int] = 1
+    """... or within a reactive solve not converged after this many CG iterations."""
+    max_reactive_iterations: ClassVar[int] = 200
 
-    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
-        return system, self._prepared(dt)
+    def __init__(self, grid: Grid, theta: float = 1.0) -> None:
+        super().__init__(grid, theta)
+        self.lagged = LaggedFactors(self.cache_size, self.drift_limit, self.iteration_limit)
+        self.last_iterations = 0
+        self._pattern: EnvelopeCholesky | None = None
+        self._changes: list[NDArray[np.float64]] = []
+
+    def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
+        super().set_diffusivity(diffusivity)
+        self.lagged.clear()
+        self._changes.clear()
+
+    def _prepare_reactive(self, dt: float, reaction: NDArray[np.float64]) -> Any:
+        # The sink only adds V a ≥ 0 to the diagonal. Preconditioner: the factor of this
+        # system with the reaction of an earlier step (pfdem.lagged_factor), refactorised
+        # when the reaction has drifted. An envelope factor of the same pattern (any step
+        # size) only redoes the numeric phase.
+        system = self._reactive_system(dt, reaction)
+
+        def factorise() -> Any:
+            matrix = system.tocsr()
+            if self._pattern is not None:
+                factor = self._pattern.refactorised(matrix)
+                if factor is not None:
+                    return factor
+            factor = self._prepare(matrix)
+            if isinstance(factor, EnvelopeCholesky):
+                self._pattern = factor
+            return factor
+
+        def refresh() -> LaggedFactor:
+            return self.lagged.factor_for(dt, reaction, factorise, fresh=True)
+
+        return system, self.lagged.factor_for(dt, reaction, factorise), refresh
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         if not isinstance(prepared, tuple):
             return np.asarray(prepared.solve(rhs))
-        # The sink only adds V a ≥ 0 to the diagonal: CG preconditioned by the cached
-        # factorisation of a = 0 (eigenvalues of M⁻¹A in [1, 1 + max a]) costs a few
-        # back-substitutions instead of a new factorisation; the balance is then made exact.
-        system, factor = prepared
-        preconditioner = spla.LinearOperator(system.shape, matvec=factor.solve)
-        solution, info = spla.cg(
+        from pfdem.multigrid import conjugate_gradient
+
+        system, lagged, refresh = prepared
+        unchanged = rhs / mass
+        if self._changes and self._changes[-1].shape != unchanged.shape:
+            self._changes.clear()
+        limit = self.iteration_limit
+        solution, iterations = conjugate_gradient(
             system,
             rhs,
-            x0=factor.solve(rhs),
-            rtol=self.reactive_tolerance,
-            atol=0.0,
-            M=preconditioner,
-            maxiter=200,
+            mass,
+            extrapolated_guess(unchanged, self._changes),
+            lagged.factor.solve,
+            self.reactive_tolerance,
+            limit,
         )
-        if info != 0:
-            raise LinearSolverError(f"LU-preconditioned CG did not converge (info={info})")
-        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
-        return np.asarray(solution + shortfall / float(np.sum(mass)))
+        if iterations > limit:  # the lagged factor is not enough: an exact one from here
+            solution, more = conjugate_gradient(
+                system,
+                rhs,
+                mass,
+                solution,
+                refresh().factor.solve,
+                self.reactive_tolerance,
+                self.max_reactive_iterations,
+            )
+            iterations = limit + more
+            if more > self.max_reactive_iterations:
+                raise LinearSolverError(
+                    f"reactive CG did not reach tolerance {self.reactive_tolerance:g} of the "
+                    f"step's change in {self.max_reactive_iterations} iterations with a "
+                    "fresh factor"
+                )
+        self.last_iterations = iterations
+        solution = exact_balance(solution, rhs, mass)
+        self._changes.append(solution - unchanged)
+        del self._changes[:-2]
+        return solution
 
 
 class AMGSolver(DiffusionSolver):
@@ -303,21 +402,9 @@ class AMGSolver(DiffusionSolver):
         history: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         return system, VCyclePreconditioner(system), history, False
 
-    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
+    def _prepare_reactive(self, dt: float, reaction: NDArray[np.float64]) -> Any:
         _, preconditioner, history, _ = self._prepared(dt)
-        return system, preconditioner, history, True
-
-    @staticmethod
-    def _guess(
-        unchanged: NDArray[np.float64], changes: list[NDArray[np.float64]]
-    ) -> NDArray[np.float64]:
-        """``u⁰ + Δs`` plus the diffusive change extrapolated from the last two steps
-        (``2d₋₁ - d₋₂``; ``d₋₁`` after one step, nothing before)."""
-        if len(changes) >= 2:
-            return unchanged + (2.0 * changes[-1] - changes[-2])
-        if changes:
-            return unchanged + changes[-1]
-        return unchanged
+        return self._reactive_system(dt, reaction), preconditioner, history, True
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
@@ -331,7 +418,7 @@ class AMGSolver(DiffusionSolver):
             system,
             rhs,
             mass,
-            self._guess(unchanged, changes),
+            extrapolated_guess(unchanged, changes),
             preconditioner,
             self.tolerance,
             self.max_iterations,
@@ -342,10 +429,7 @@ class AMGSolver(DiffusionSolver):
                 f"AMG-CG did not reach tolerance {self.tolerance:g} of the step's change in "
                 f"{self.max_iterations} iterations"
             )
-        # Exact balance: 1ᵀK = 0 on the diffusive block, so the exact solution has
-        # Σ mass x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
-        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
-        solution += shortfall / float(np.sum(mass))
+        solution = exact_balance(solution, rhs, mass)
         changes.append(solution - unchanged)
         del changes[:-2]
         return solution

@@ -125,10 +125,14 @@ def _implicit_step(
     return updated, finite
 
 
-def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
-    """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
+def envelope_of(
+    matrix: sp.csr_matrix, order: NDArray[np.int64] | None = None
+) -> tuple[NDArray[np.int64], sp.csr_matrix]:
+    """Reverse Cuthill-McKee order of a symmetric ``matrix`` (or the given ``order``) and the
+    matrix in that order."""
     csr = sp.csr_matrix(matrix)
-    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    if order is None:
+        order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
     coo = csr.tocoo()
@@ -170,18 +174,61 @@ class EnvelopeCholesky:
         n = first.size
         start = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.arange(n) - first + 1, out=start[1:])
-        values, failed = _factor(
-            permuted.indptr, permuted.indices, permuted.data.astype(np.float64), first, start
-        )
-        if failed >= 0:
-            raise NotPositiveDefiniteError(
-                f"envelope Cholesky: pivot {failed} of {n} is not positive (matrix not SPD)"
-            )
         self.shape = (n, n)
         self.order = order
+        self._permuted = permuted
         self._first = first
         self._start = start
-        self._values = values
+        self._values = self._factorised(permuted.data.astype(np.float64))
+        source = sp.csr_matrix(matrix)
+        self._source_pattern = (source.indptr, source.indices)
+        self._gather: NDArray[np.int64] | None = None
+
+    def _factorised(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The envelope of ``L`` for the permuted pattern with entries ``data``."""
+        permuted = self._permuted
+        values, failed = _factor(permuted.indptr, permuted.indices, data, self._first, self._start)
+        if failed >= 0:
+            raise NotPositiveDefiniteError(
+                f"envelope Cholesky: pivot {failed} of {self.shape[0]} is not positive "
+                "(matrix not SPD)"
+            )
+        return values
+
+    def refactorised(self, matrix: sp.spmatrix) -> EnvelopeCholesky | None:
+        """The factorisation of ``matrix``, reusing this factor's order and envelope (only the
+        numeric phase, ``Σ_i (i - f_i)²/2`` multiply-adds: no RCM ordering, no permuted
+        copy), or ``None`` when ``matrix`` (CSR) does not store exactly the entries of the
+        matrix this factor was built from."""
+        indptr, indices = self._source_pattern
+        if not (
+            isinstance(matrix, sp.csr_matrix | sp.csr_array)
+            and np.array_equal(matrix.indptr, indptr)
+            and np.array_equal(matrix.indices, indices)
+        ):
+            return None
+        if self._gather is None:
+            self._gather = self._entry_positions()
+        other = object.__new__(EnvelopeCholesky)
+        other.__dict__.update(self.__dict__)
+        other._values = other._factorised(np.asarray(matrix.data, dtype=np.float64)[self._gather])
+        return other
+
+    def _entry_positions(self) -> NDArray[np.int64]:
+        """For each stored entry of the permuted matrix, its position in the source CSR data
+        (the source entry at row ``order[i]``, column ``order[j]``)."""
+        n = self.shape[0]
+        indptr, indices = self._source_pattern
+        permuted = self._permuted
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(permuted.indptr))
+        wanted = self.order[rows] * n + self.order[permuted.indices]
+        keys = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr)) * n + indices
+        ranking = np.argsort(keys, kind="stable")
+        found = np.minimum(np.searchsorted(keys[ranking], wanted), keys.size - 1)
+        gather = ranking[found]
+        if not np.array_equal(keys[gather], wanted):
+            raise ValueError("the source pattern does not hold every entry of the factor")
+        return gather
 
     @property
     def nnz(self) -> int:
