@@ -269,7 +269,7 @@ class DirectLUSolver(DiffusionSolver):
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
         ordered = envelope_of(system)
-        _, work = envelope_work(ordered[1])
+        _, work = envelope_work(ordered.permuted)
         if work <= self.envelope_width_limit**2 * system.shape[0]:
             return EnvelopeCholesky(system, ordered)
         ordering = self.ordering

@@ -18,6 +18,7 @@ It is a direct solve: the residual is round-off, like LU's.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -125,19 +126,35 @@ def _implicit_step(
     return updated, finite
 
 
-def envelope_of(
-    matrix: sp.csr_matrix, order: NDArray[np.int64] | None = None
-) -> tuple[NDArray[np.int64], sp.csr_matrix]:
+class Envelope(NamedTuple):
+    """A symmetric matrix in reverse Cuthill-McKee order (:func:`envelope_of`)."""
+
+    order: NDArray[np.int64]
+    """Original index of each row of ``permuted``."""
+    permuted: sp.csr_matrix
+    """The matrix in that order."""
+    gather: NDArray[np.int64]
+    """``permuted.data = source.data[gather]`` for the CSR source (any matrix with its
+    stored pattern: what a refactorisation reorders)."""
+
+
+def envelope_of(matrix: sp.csr_matrix, order: NDArray[np.int64] | None = None) -> Envelope:
     """Reverse Cuthill-McKee order of a symmetric ``matrix`` (or the given ``order``) and the
-    matrix in that order."""
+    matrix in that order (its entries moved, not recomputed)."""
     csr = sp.csr_matrix(matrix)
     if order is None:
         order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    coo = csr.tocoo()
-    permuted = sp.csr_matrix((coo.data, (position[coo.row], position[coo.col])), shape=csr.shape)
-    return order, permuted
+    coo = csr.tocoo()  # entries in the order of csr.data
+    # place each entry's position (1-based, exact in float64); they come back as the gather
+    labels = np.arange(1, coo.nnz + 1, dtype=np.float64)
+    placed = sp.csr_matrix((labels, (position[coo.row], position[coo.col])), shape=csr.shape)
+    if placed.nnz != coo.nnz:
+        raise ValueError("envelope_of needs a matrix without duplicate entries")
+    gather = placed.data.astype(np.int64) - 1
+    permuted = sp.csr_matrix((coo.data[gather], placed.indices, placed.indptr), shape=csr.shape)
+    return Envelope(order, permuted, gather)
 
 
 def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
@@ -157,7 +174,7 @@ class EnvelopeCholesky:
     ----------
     matrix : the matrix (CSR or any sparse format), symmetric positive definite; only its
         lower triangle (in RCM order) is read
-    ordered : ``(order, permuted)`` from :func:`envelope_of`, when already computed
+    ordered : :func:`envelope_of` of ``matrix``, when already computed
 
     Raises
     ------
@@ -167,9 +184,9 @@ class EnvelopeCholesky:
     def __init__(
         self,
         matrix: sp.spmatrix,
-        ordered: tuple[NDArray[np.int64], sp.csr_matrix] | None = None,
+        ordered: Envelope | None = None,
     ) -> None:
-        order, permuted = envelope_of(matrix) if ordered is None else ordered
+        order, permuted, gather = envelope_of(matrix) if ordered is None else ordered
         first, _ = envelope_work(permuted)
         n = first.size
         start = np.zeros(n + 1, dtype=np.int64)
@@ -182,7 +199,7 @@ class EnvelopeCholesky:
         self._values = self._factorised(permuted.data.astype(np.float64))
         source = sp.csr_matrix(matrix)
         self._source_pattern = (source.indptr, source.indices)
-        self._gather: NDArray[np.int64] | None = None
+        self._gather = gather
 
     def _factorised(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
         """The envelope of ``L`` for the permuted pattern with entries ``data``."""
@@ -207,28 +224,10 @@ class EnvelopeCholesky:
             and np.array_equal(matrix.indices, indices)
         ):
             return None
-        if self._gather is None:
-            self._gather = self._entry_positions()
         other = object.__new__(EnvelopeCholesky)
         other.__dict__.update(self.__dict__)
         other._values = other._factorised(np.asarray(matrix.data, dtype=np.float64)[self._gather])
         return other
-
-    def _entry_positions(self) -> NDArray[np.int64]:
-        """For each stored entry of the permuted matrix, its position in the source CSR data
-        (the source entry at row ``order[i]``, column ``order[j]``)."""
-        n = self.shape[0]
-        indptr, indices = self._source_pattern
-        permuted = self._permuted
-        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(permuted.indptr))
-        wanted = self.order[rows] * n + self.order[permuted.indices]
-        keys = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr)) * n + indices
-        ranking = np.argsort(keys, kind="stable")
-        found = np.minimum(np.searchsorted(keys[ranking], wanted), keys.size - 1)
-        gather = ranking[found]
-        if not np.array_equal(keys[gather], wanted):
-            raise ValueError("the source pattern does not hold every entry of the factor")
-        return gather
 
     @property
     def nnz(self) -> int:

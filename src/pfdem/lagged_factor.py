@@ -17,9 +17,9 @@ is positive semi-definite for ``λ ≤ min(r, ρ_min)`` and negative semi-defini
 and preconditioned CG reduces the error's energy norm by at least
 ``(√drift - 1)/(√drift + 1)`` per iteration (0.10 at drift 1.5).
 
-Rule (:class:`LaggedFactors`): of the last few factors (one diffusivity map), the one with the
-smallest drift preconditions the solve; when even that drift exceeds ``drift_limit`` the
-current system is factorised first. Within a solve that has not converged after
+Rule (:class:`LaggedFactors`): of the last few factors (one diffusivity map), the most
+recently used one whose drift is at most ``drift_limit`` preconditions the solve; when none
+is, the current system is factorised first. Within a solve that has not converged after
 ``iteration_limit`` iterations (the drift is a bound; the count is what is paid) the current
 system is factorised too and the solve continues from its iterate with that exact factor, so
 one more iteration ends it. Measured on the main job (docs/performance.md).
@@ -178,15 +178,15 @@ class LaggedFactors:
         factorise: Callable[[], Any],
         fresh: bool = False,
     ) -> LaggedFactor:
-        """The factor to precondition the system of ``dt`` and ``reaction``: the kept one of
-        least drift, or ``factorise()`` of the current system when that drift exceeds the
-        limit or ``fresh`` is set (the iteration rule)."""
+        """The factor to precondition the system of ``dt`` and ``reaction``: the most recently
+        used kept one whose drift is within the limit, or ``factorise()`` of the current system
+        when none is or ``fresh`` is set (the iteration rule)."""
         best = None
-        if not fresh and self._factors:
-            drifts = [lagged.drift(dt, reaction) for lagged in self._factors]
-            least = int(np.argmin(drifts))
-            if drifts[least] <= self.drift_limit:
-                best = self._factors.pop(least)
+        if not fresh:
+            for position in range(len(self._factors) - 1, -1, -1):
+                if self._factors[position].drift(dt, reaction) <= self.drift_limit:
+                    best = self._factors.pop(position)
+                    break
         if best is None:
             best = LaggedFactor(factorise(), dt, np.array(reaction, dtype=float))
             self.factorisations += 1

@@ -39,7 +39,7 @@ def test_envelope_is_the_rcm_profile():
     """A tridiagonal matrix has envelope width 1 in any RCM order: Σ (i - f_i)² = n - 1."""
     n = 50
     a = sp.diags([-np.ones(n - 1), 4 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1]).tocsr()
-    order, permuted = envelope_of(a)
+    order, permuted, _ = envelope_of(a)
     _, work = envelope_work(permuted)
     assert sorted(order.tolist()) == list(range(n))
     assert work == n - 1
