@@ -310,6 +310,10 @@ class DirectLUSolver(DiffusionSolver):
         # when the reaction has drifted. An envelope factor of the same pattern (any step
         # size) only redoes the numeric phase.
         system = self._reactive_system(dt, reaction)
+        if not np.min(reaction, initial=0.0) > -1.0:
+            # a ≤ -1 somewhere (η overshooting [0, 1] with a long step): the system is not
+            # positive definite, so no Cholesky factor or CG: a direct sparse LU solve
+            return spla.splu(system.tocsr().tocsc())
 
         def factorise() -> Any:
             matrix = system.tocsr()

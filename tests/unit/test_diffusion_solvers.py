@@ -130,3 +130,97 @@ def test_lu_ordering_follows_the_diffusive_share():
     sparse[:5] = 1.0
     solver.set_diffusivity(sparse)
     assert solver.ordering == "COLAMD"  # type: ignore[attr-defined]
+
+
+def _reactive_reference(grid, diffusivity, u, source, reaction, dt):
+    """Direct solve of (V(1+a) - Δt K) u¹ = V(u + Δs) and the step without diffusion."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from pfdem.operators import diffusion_matrix
+
+    volumes = grid.cell_volumes.ravel()
+    mass = volumes * (1 + reaction.ravel())
+    system = sp.diags(mass) - dt * diffusion_matrix(grid, diffusivity)
+    rhs = volumes * (u + source).ravel()
+    return spla.spsolve(system.tocsc(), rhs), rhs / mass, mass
+
+
+def _front(grid, position):
+    """A reaction band a = 3·6η(1-η) across a tanh front at ``position`` (rows)."""
+    rows = np.arange(grid.shape[0])[:, None] * np.ones(grid.shape)
+    eta = 0.5 * (1 - np.tanh((rows - position) / 2.0))
+    return 3.0 * 6.0 * eta * (1.0 - eta)
+
+
+def test_lu_reactive_steps_meet_the_accuracy_rule_and_reuse_the_factor():
+    """A moving reaction front, steps alternating between two sizes: every step's D-norm
+    error against a direct solve is within reactive_tolerance of its change, the balance is
+    exact, and the lagged factors are reused (fewer factorisations than steps)."""
+    grid = Grid((30, 14), geometry="axisymmetric")
+    rng = np.random.default_rng(9)
+    diffusivity = np.where(rng.random(grid.shape) > 0.4, 20.0, 1.0)
+    solver = make_diffusion_solver("lu", grid)
+    solver.set_diffusivity(diffusivity)
+    tolerance = solver.reactive_tolerance  # type: ignore[attr-defined]
+    u = rng.random(grid.shape)
+    steps = 16
+    for n in range(steps):
+        dt = 0.4 if n % 4 < 2 else 0.4 * np.sqrt(2.0)
+        reaction = _front(grid, 8.0 + 0.05 * n)
+        source = 1e-2 * reaction
+        got = solver.step(u, dt, source, reaction=reaction).ravel()
+        expected, unchanged, mass = _reactive_reference(grid, diffusivity, u, source, reaction, dt)
+        error = np.sqrt(np.sum(mass * (got - expected) ** 2))
+        change = np.sqrt(np.sum(mass * (expected - unchanged) ** 2))
+        assert error <= tolerance / (1 - tolerance) * change
+        volumes = grid.cell_volumes.ravel()
+        balance = np.sum(mass * got) - np.sum(volumes * (u + source).ravel())
+        assert abs(balance) < 1e-12 * np.sum(volumes * u.ravel())
+        u = got.reshape(grid.shape)
+    assert solver.lagged.factorisations < steps / 2  # type: ignore[attr-defined]
+
+
+def test_lu_reactive_solve_to_round_off_and_the_iteration_rule():
+    """A tight tolerance reproduces the direct solve; a lagged factor that fails the first
+    iteration (drift limit disabled) is replaced by an exact one within the step."""
+    from pfdem.lagged_factor import LaggedFactors
+
+    grid = Grid((24, 12))
+    rng = np.random.default_rng(4)
+    diffusivity = np.where(rng.random(grid.shape) > 0.5, 10.0, 1.0)
+    u = rng.random(grid.shape)
+    solver = make_diffusion_solver("lu", grid)
+    solver.reactive_tolerance = 1e-12  # type: ignore[attr-defined]
+    solver.set_diffusivity(diffusivity)
+    for position in (6.0, 6.5, 7.0):
+        reaction = _front(grid, position)
+        got = solver.step(u, 0.3, None, reaction=reaction).ravel()
+        expected, _, _ = _reactive_reference(grid, diffusivity, u, 0 * u, reaction, 0.3)
+        np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+    strict = make_diffusion_solver("lu", grid)
+    strict.set_diffusivity(diffusivity)
+    strict.lagged = LaggedFactors(3, 1e9, 1)  # type: ignore[attr-defined]
+    strict.step(u, 0.3, None, reaction=_front(grid, 6.0))
+    assert strict.last_iterations == 1  # type: ignore[attr-defined]
+    reaction = _front(grid, 14.0)  # the band moved by 8 rows: a poor preconditioner
+    got = strict.step(u, 0.3, None, reaction=reaction).ravel()
+    assert strict.last_iterations == 2  # type: ignore[attr-defined]
+    assert strict.lagged.factorisations == 2  # type: ignore[attr-defined]
+    expected, unchanged, mass = _reactive_reference(grid, diffusivity, u, 0 * u, reaction, 0.3)
+    error = np.sqrt(np.sum(mass * (got - expected) ** 2))
+    assert error <= 1e-10 * np.sqrt(np.sum(mass * (expected - unchanged) ** 2))
+
+
+def test_lu_reactive_step_with_a_below_minus_one_is_solved_directly():
+    """1 + a ≤ 0 (η overshooting [0, 1]): not positive definite, solved by sparse LU."""
+    grid = Grid((10, 8))
+    rng = np.random.default_rng(1)
+    diffusivity = np.full(grid.shape, 5.0)
+    u = rng.random(grid.shape)
+    reaction = np.where(rng.random(grid.shape) > 0.9, -1.2, 0.5)
+    solver = make_diffusion_solver("lu", grid)
+    solver.set_diffusivity(diffusivity)
+    got = solver.step(u, 0.1, None, reaction=reaction).ravel()
+    expected, _, _ = _reactive_reference(grid, diffusivity, u, 0 * u, reaction, 0.1)
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)

@@ -161,7 +161,8 @@ def test_semi_implicit_array_path_matches_fused():
     for _ in range(5):
         fused.step(dt)
         arrays._array_step(dt)
-        # the reactive solve is CG to rtol 1e-12, so round-off differences grow to ~1e-12
+        # both paths take the same reactive solve (lagged factor, CG to 0.1 of the step's
+        # change); round-off differences of its inputs grow to ~1e-12
         np.testing.assert_allclose(fused.eta, arrays.eta, rtol=0, atol=1e-10)
         np.testing.assert_allclose(fused.c, arrays.c, rtol=0, atol=1e-10)
 
