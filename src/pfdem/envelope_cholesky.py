@@ -146,15 +146,40 @@ def envelope_of(matrix: sp.csr_matrix, order: NDArray[np.int64] | None = None) -
         order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    coo = csr.tocoo()  # entries in the order of csr.data
-    # place each entry's position (1-based, exact in float64); they come back as the gather
-    labels = np.arange(1, coo.nnz + 1, dtype=np.float64)
-    placed = sp.csr_matrix((labels, (position[coo.row], position[coo.col])), shape=csr.shape)
-    if placed.nnz != coo.nnz:
-        raise ValueError("envelope_of needs a matrix without duplicate entries")
-    gather = placed.data.astype(np.int64) - 1
-    permuted = sp.csr_matrix((coo.data[gather], placed.indices, placed.indptr), shape=csr.shape)
+    indptr, indices, gather = _permuted_pattern(csr.indptr, csr.indices, order, position)
+    permuted = sp.csr_matrix((csr.data[gather], indices, indptr), shape=csr.shape)
     return Envelope(order, permuted, gather)
+
+
+@numba.njit(cache=True)
+def _permuted_pattern(
+    indptr: NDArray[np.int32],
+    indices: NDArray[np.int32],
+    order: NDArray[np.int64],
+    position: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """CSR pattern of ``P A Pᵀ`` (row ``i`` is row ``order[i]`` of ``A``, columns renumbered by
+    ``position`` and sorted) and the source position of each of its entries."""
+    n = order.size
+    new_indptr = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        new_indptr[i + 1] = new_indptr[i] + indptr[order[i] + 1] - indptr[order[i]]
+    new_indices = np.empty(new_indptr[n], dtype=np.int64)
+    gather = np.empty(new_indptr[n], dtype=np.int64)
+    for i in range(n):
+        start = new_indptr[i]
+        k = start
+        for p in range(indptr[order[i]], indptr[order[i] + 1]):
+            column, source = position[indices[p]], p
+            m = k  # insertion sort: rows hold a handful of entries
+            while m > start and new_indices[m - 1] > column:
+                new_indices[m] = new_indices[m - 1]
+                gather[m] = gather[m - 1]
+                m -= 1
+            new_indices[m] = column
+            gather[m] = source
+            k += 1
+    return new_indptr, new_indices, gather
 
 
 def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
