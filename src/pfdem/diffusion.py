@@ -37,34 +37,20 @@ from numpy.typing import NDArray
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of, envelope_work
 from pfdem.grid import Grid
-from pfdem.lagged_factor import LaggedFactor, LaggedFactors, ShiftedMatrix
+from pfdem.lagged_factor import (
+    LaggedFactor,
+    LaggedFactors,
+    ShiftedMatrix,
+    lagged_solve,
+    reactive_right_hand_side,
+    scatter_solution,
+)
+from pfdem.multigrid import conjugate_gradient, exact_balance, extrapolated_guess
 from pfdem.operators import FACE_MEANS, diffusion_matrix
 
 
 class LinearSolverError(RuntimeError):
     """The implicit solve failed (no convergence or a singular system)."""
-
-
-def extrapolated_guess(
-    unchanged: NDArray[np.float64], changes: list[NDArray[np.float64]]
-) -> NDArray[np.float64]:
-    """Start of a Krylov solve: ``u⁰ + Δs`` (``unchanged``) plus the diffusive change
-    extrapolated from the last two steps (``2d₋₁ - d₋₂``; ``d₋₁`` after one step, nothing
-    before). Only a guess: the stopping rule does not depend on it."""
-    if len(changes) >= 2:
-        return unchanged + (2.0 * changes[-1] - changes[-2])
-    if changes:
-        return unchanged + changes[-1]
-    return unchanged
-
-
-def exact_balance(
-    solution: NDArray[np.float64], rhs: NDArray[np.float64], mass: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """An iterate with ``Σ mass x = Σ rhs`` exactly: ``1ᵀK = 0`` on the diffusive block, so the
-    exact solution has that balance; the iteration's shortfall is spread uniformly."""
-    shortfall = float(np.sum(rhs) - np.dot(mass, solution))
-    return solution + shortfall / float(np.sum(mass))
 
 
 class DiffusionSolver(ABC):
@@ -124,12 +110,11 @@ class DiffusionSolver(ABC):
         volumes = self._active_volumes
         return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
 
-    def _reactive_system(self, dt: float, reaction: NDArray[np.float64]) -> ShiftedMatrix:
-        """``V(1 + a) - θ Δt K`` on the diffusive cells (``reaction`` = ``a`` there), as
+    def _reactive_system(self, dt: float, mass: NDArray[np.float64]) -> ShiftedMatrix:
+        """``V(1 + a) - θ Δt K`` on the diffusive cells (``mass`` = ``V(1 + a)`` there), as
         ``K`` scaled plus a diagonal (no matrix formed)."""
         if self._active_matrix is None:
             raise RuntimeError("set_diffusivity must be called before solving")
-        mass = self._active_volumes * (1.0 + reaction)
         return ShiftedMatrix(self._active_matrix, -self.theta * dt, mass, self._diagonal)
 
     def _prepared(self, dt: float) -> Any:
@@ -177,12 +162,13 @@ class DiffusionSolver(ABC):
             if not finite:
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
             return stepped.reshape(u.shape)
+        if reaction is not None:
+            return self._reactive_step(u, dt, source_increment, reaction)
         flat_u = np.asarray(u, dtype=float).ravel()
         if source_increment is None:
             updated = flat_u.copy()
         else:
             updated = flat_u + np.asarray(source_increment, dtype=float).ravel()
-        flat_reaction = None if reaction is None else np.asarray(reaction, float).ravel()
         index = self._active_index
         if index.size:
             volumes = self._active_volumes
@@ -191,30 +177,53 @@ class DiffusionSolver(ABC):
                 assert self._active_matrix is not None
                 rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
             with limited_blas_threads(1):
-                if flat_reaction is None:
-                    solution = self._solve(self._prepared(dt), rhs, volumes)
-                else:
-                    active_reaction = flat_reaction[index]
-                    mass = volumes * (1.0 + active_reaction)
-                    prepared = self._prepare_reactive(dt, active_reaction)
-                    solution = self._solve(prepared, rhs, mass)
+                solution = self._solve(self._prepared(dt), rhs, volumes)
             if not np.all(np.isfinite(solution)):
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
-            if flat_reaction is not None:
-                # cells outside the system: (1 + a) u¹ = u⁰ + Δs
-                updated /= 1.0 + flat_reaction
             updated[index] = solution
-        elif flat_reaction is not None:
-            updated /= 1.0 + flat_reaction
+        return updated.reshape(u.shape)
+
+    def _reactive_step(
+        self,
+        u: NDArray[np.float64],
+        dt: float,
+        source_increment: NDArray[np.float64] | None,
+        reaction: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """:meth:`step` with a reaction: cells outside the system take ``(1 + a) u¹ = u⁰ + Δs``."""
+        flat_u = np.ascontiguousarray(u, dtype=float).ravel()
+        if source_increment is None:
+            increment = np.zeros_like(flat_u)
+        else:
+            increment = np.ascontiguousarray(source_increment, dtype=float).ravel()
+        index = self._active_index
+        updated, rhs, active_reaction, mass = reactive_right_hand_side(
+            flat_u,
+            increment,
+            np.ascontiguousarray(reaction, dtype=float).ravel(),
+            index,
+            self._active_volumes,
+        )
+        if index.size:
+            if self.theta < 1.0:
+                assert self._active_matrix is not None
+                rhs += (1.0 - self.theta) * dt * (self._active_matrix @ flat_u[index])
+            with limited_blas_threads(1):
+                prepared = self._prepare_reactive(dt, active_reaction, mass)
+                solution = self._solve(prepared, rhs, mass)
+            if not scatter_solution(updated, index, solution):
+                raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
         return updated.reshape(u.shape)
 
     @abstractmethod
     def _prepare(self, system: sp.csr_matrix) -> Any: ...
 
     @abstractmethod
-    def _prepare_reactive(self, dt: float, reaction: NDArray[np.float64]) -> Any:
-        """What :meth:`_solve` needs for ``V(1 + a) - θΔtK`` (``reaction`` = ``a`` per
-        unknown of the system)."""
+    def _prepare_reactive(
+        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> Any:
+        """What :meth:`_solve` needs for ``V(1 + a) - θΔtK`` (``reaction`` = ``a`` and
+        ``mass`` = ``V(1 + a)`` per unknown of the system)."""
 
     @abstractmethod
     def _solve(
@@ -304,12 +313,14 @@ class DirectLUSolver(DiffusionSolver):
         self.lagged.clear()
         self._changes.clear()
 
-    def _prepare_reactive(self, dt: float, reaction: NDArray[np.float64]) -> Any:
+    def _prepare_reactive(
+        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> Any:
         # The sink only adds V a ≥ 0 to the diagonal. Preconditioner: the factor of this
         # system with the reaction of an earlier step (pfdem.lagged_factor), refactorised
         # when the reaction has drifted. An envelope factor of the same pattern (any step
         # size) only redoes the numeric phase.
-        system = self._reactive_system(dt, reaction)
+        system = self._reactive_system(dt, mass)
         if not np.min(reaction, initial=0.0) > -1.0:
             # a ≤ -1 somewhere (η overshooting [0, 1] with a long step): the system is not
             # positive definite, so no Cholesky factor or CG: a direct sparse LU solve
@@ -336,39 +347,26 @@ class DirectLUSolver(DiffusionSolver):
     ) -> NDArray[np.float64]:
         if not isinstance(prepared, tuple):
             return np.asarray(prepared.solve(rhs))
-        from pfdem.multigrid import conjugate_gradient
-
         system, lagged, refresh = prepared
         unchanged = rhs / mass
         if self._changes and self._changes[-1].shape != unchanged.shape:
             self._changes.clear()
-        limit = self.iteration_limit
-        solution, iterations = conjugate_gradient(
+        solution, iterations = lagged_solve(
             system,
             rhs,
             mass,
             extrapolated_guess(unchanged, self._changes),
-            lagged.factor.solve,
+            lagged,
+            refresh,
             self.reactive_tolerance,
-            limit,
+            self.iteration_limit,
+            self.max_reactive_iterations,
         )
-        if iterations > limit:  # the lagged factor is not enough: an exact one from here
-            solution, more = conjugate_gradient(
-                system,
-                rhs,
-                mass,
-                solution,
-                refresh().factor.solve,
-                self.reactive_tolerance,
-                self.max_reactive_iterations,
+        if iterations > self.iteration_limit + self.max_reactive_iterations:
+            raise LinearSolverError(
+                f"reactive CG did not reach tolerance {self.reactive_tolerance:g} of the "
+                f"step's change in {self.max_reactive_iterations} iterations with a fresh factor"
             )
-            iterations = limit + more
-            if more > self.max_reactive_iterations:
-                raise LinearSolverError(
-                    f"reactive CG did not reach tolerance {self.reactive_tolerance:g} of the "
-                    f"step's change in {self.max_reactive_iterations} iterations with a "
-                    "fresh factor"
-                )
         self.last_iterations = iterations
         solution = exact_balance(solution, rhs, mass)
         self._changes.append(solution - unchanged)
@@ -406,15 +404,15 @@ class AMGSolver(DiffusionSolver):
         history: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         return system, VCyclePreconditioner(system), history, False
 
-    def _prepare_reactive(self, dt: float, reaction: NDArray[np.float64]) -> Any:
+    def _prepare_reactive(
+        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> Any:
         _, preconditioner, history, _ = self._prepared(dt)
-        return self._reactive_system(dt, reaction), preconditioner, history, True
+        return self._reactive_system(dt, mass), preconditioner, history, True
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        from pfdem.multigrid import conjugate_gradient
-
         system, preconditioner, history, reactive = prepared
         unchanged = rhs / mass
         changes = history[reactive]

@@ -37,6 +37,8 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from pfdem.multigrid import conjugate_gradient
+
 
 def reaction_drift(
     reaction: NDArray[np.float64],
@@ -67,6 +69,43 @@ def _shifted_matvec(
             s += data[p] * x[indices[p]]
         y[i] = scale * s + diagonal[i] * x[i]
     return y
+
+
+@numba.njit(cache=True)
+def reactive_right_hand_side(
+    u: NDArray[np.float64],
+    increment: NDArray[np.float64],
+    reaction: NDArray[np.float64],
+    index: NDArray[np.intp],
+    volumes: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """One pass before a reactive backward-Euler solve: ``(u + Δs)/(1 + a)`` everywhere (the
+    exact step of the cells outside the system), and on the system's cells ``index`` (volumes
+    ``V``) the right-hand side ``V(u + Δs)``, the reaction ``a`` and the mass ``V(1 + a)``."""
+    updated = np.empty(u.size)
+    for i in range(u.size):
+        updated[i] = (u[i] + increment[i]) / (1.0 + reaction[i])
+    rhs = np.empty(index.size)
+    active = np.empty(index.size)
+    mass = np.empty(index.size)
+    for k in range(index.size):
+        cell = index[k]
+        rhs[k] = volumes[k] * (u[cell] + increment[cell])
+        active[k] = reaction[cell]
+        mass[k] = volumes[k] * (1.0 + reaction[cell])
+    return updated, rhs, active, mass
+
+
+@numba.njit(cache=True)
+def scatter_solution(
+    updated: NDArray[np.float64], index: NDArray[np.intp], solution: NDArray[np.float64]
+) -> bool:
+    """``updated[index] = solution``; whether the solution is finite."""
+    finite = True
+    for k in range(index.size):
+        finite = finite and math.isfinite(solution[k])
+        updated[index[k]] = solution[k]
+    return finite
 
 
 class ShiftedMatrix:
@@ -193,3 +232,30 @@ class LaggedFactors:
         self._factors.append(best)  # most recently used last
         del self._factors[: -self.size]
         return best
+
+
+def lagged_solve(
+    system: ShiftedMatrix,
+    rhs: NDArray[np.float64],
+    mass: NDArray[np.float64],
+    guess: NDArray[np.float64],
+    lagged: LaggedFactor,
+    refresh: Callable[[], LaggedFactor],
+    tolerance: float,
+    iteration_limit: int,
+    max_iterations: int,
+) -> tuple[NDArray[np.float64], int]:
+    """CG preconditioned by ``lagged`` (:func:`pfdem.multigrid.conjugate_gradient`, stopped at
+    ``tolerance`` of the step's change); not converged after ``iteration_limit`` iterations,
+    it continues from its iterate with ``refresh()``, the exact factor of this system.
+    Returns the iterate and the iterations in all (more than ``iteration_limit +
+    max_iterations``: not converged)."""
+    solution, iterations = conjugate_gradient(
+        system, rhs, mass, guess, lagged.factor.solve, tolerance, iteration_limit
+    )
+    if iterations > iteration_limit:
+        solution, more = conjugate_gradient(
+            system, rhs, mass, solution, refresh().factor.solve, tolerance, max_iterations
+        )
+        iterations = iteration_limit + more
+    return solution, iterations

@@ -170,3 +170,25 @@ def conjugate_gradient(
         direction += z
         rz = rz_next
     return x, max_iterations + 1
+
+
+def extrapolated_guess(
+    unchanged: NDArray[np.float64], changes: list[NDArray[np.float64]]
+) -> NDArray[np.float64]:
+    """Start of a Krylov solve: ``u⁰ + Δs`` (``unchanged``) plus the diffusive change
+    extrapolated from the last two steps (``2d₋₁ - d₋₂``; ``d₋₁`` after one step, nothing
+    before). Only a guess: the stopping rule does not depend on it."""
+    if len(changes) >= 2:
+        return unchanged + (2.0 * changes[-1] - changes[-2])
+    if changes:
+        return unchanged + changes[-1]
+    return unchanged
+
+
+def exact_balance(
+    solution: NDArray[np.float64], rhs: NDArray[np.float64], mass: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """An iterate with ``Σ mass x = Σ rhs`` exactly: ``1ᵀK = 0`` on the diffusive block, so the
+    exact solution has that balance; the iteration's shortfall is spread uniformly."""
+    shortfall = float(np.sum(rhs) - np.dot(mass, solution))
+    return solution + shortfall / float(np.sum(mass))
