@@ -37,6 +37,15 @@ from numpy.typing import NDArray
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of, envelope_work
 from pfdem.grid import Grid
+from pfdem.lagged_factor import (
+    LaggedFactor,
+    LaggedFactors,
+    ShiftedMatrix,
+    lagged_solve,
+    reactive_right_hand_side,
+    scatter_solution,
+)
+from pfdem.multigrid import conjugate_gradient, exact_balance, extrapolated_guess
 from pfdem.operators import FACE_MEANS, diffusion_matrix
 
 
@@ -68,6 +77,7 @@ class DiffusionSolver(ABC):
         self._active_index: NDArray[np.intp] = np.arange(0)
         self._active_volumes: NDArray[np.float64] = np.zeros(0)
         self._cache: OrderedDict[float, Any] = OrderedDict()
+        self._diagonal: NDArray[np.intp] = np.arange(0)
         self.factorisations = 0
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
@@ -76,8 +86,10 @@ class DiffusionSolver(ABC):
         self._matrix = matrix
         self._active_index = np.flatnonzero(matrix.diagonal() != 0.0)
         index = self._active_index
-        self._active_matrix = matrix[index][:, index].tocsr()
+        self._active_matrix = active = matrix[index][:, index].tocsr()
         self._active_volumes = self.volumes[index]
+        rows = np.repeat(np.arange(index.size), np.diff(active.indptr))
+        self._diagonal = np.flatnonzero(active.indices == rows)  # every K_ii < 0 is stored
         self._cache.clear()
 
     @property
@@ -97,6 +109,13 @@ class DiffusionSolver(ABC):
             raise RuntimeError("set_diffusivity must be called before solving")
         volumes = self._active_volumes
         return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
+
+    def _reactive_system(self, dt: float, mass: NDArray[np.float64]) -> ShiftedMatrix:
+        """``V(1 + a) - θ Δt K`` on the diffusive cells (``mass`` = ``V(1 + a)`` there), as
+        ``K`` scaled plus a diagonal (no matrix formed)."""
+        if self._active_matrix is None:
+            raise RuntimeError("set_diffusivity must be called before solving")
+        return ShiftedMatrix(self._active_matrix, -self.theta * dt, mass, self._diagonal)
 
     def _prepared(self, dt: float) -> Any:
         if dt in self._cache:
@@ -121,8 +140,11 @@ class DiffusionSolver(ABC):
         With ``reaction`` (``a ≥ 0`` per cell, dimensionless) the step solves
         ``(V(1 + a) - θΔt K) u¹ = V u⁰ + (1-θ)Δt K u⁰ + V Δs``, i.e. a linear sink
         ``-a u¹/Δt`` taken at the end of the step. That system changes with ``a``: LU
-        factorises it for this step only; AMG reuses the cached hierarchy of ``a = 0`` as
-        the preconditioner (the sink only adds to the diagonal).
+        solves it by CG preconditioned with the factor of an earlier step's reaction
+        (:mod:`pfdem.lagged_factor`); AMG reuses the cached hierarchy of ``a = 0`` as the
+        preconditioner (the sink only adds to the diagonal). Either stops at
+        ``reactive_tolerance`` / ``tolerance`` of the step's change, then makes the balance
+        ``Σ V((1 + a) u¹ - u⁰ - Δs) = 0`` exact.
         """
         _ = self.matrix  # raises before the first set_diffusivity
         fast = self._cache.get(dt) if self.theta == 1.0 and reaction is None else None
@@ -140,12 +162,13 @@ class DiffusionSolver(ABC):
             if not finite:
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
             return stepped.reshape(u.shape)
+        if reaction is not None:
+            return self._reactive_step(u, dt, source_increment, reaction)
         flat_u = np.asarray(u, dtype=float).ravel()
         if source_increment is None:
             updated = flat_u.copy()
         else:
             updated = flat_u + np.asarray(source_increment, dtype=float).ravel()
-        flat_reaction = None if reaction is None else np.asarray(reaction, float).ravel()
         index = self._active_index
         if index.size:
             volumes = self._active_volumes
@@ -154,28 +177,53 @@ class DiffusionSolver(ABC):
                 assert self._active_matrix is not None
                 rhs += (1.0 - self.theta) * dt * (self._active_matrix @ u.ravel()[index])
             with limited_blas_threads(1):
-                if flat_reaction is None:
-                    solution = self._solve(self._prepared(dt), rhs, volumes)
-                else:
-                    assert self._active_matrix is not None
-                    mass = volumes * (1.0 + flat_reaction[index])
-                    system = (sp.diags(mass) - (self.theta * dt) * self._active_matrix).tocsr()
-                    solution = self._solve(self._prepare_reactive(system, dt), rhs, mass)
+                solution = self._solve(self._prepared(dt), rhs, volumes)
             if not np.all(np.isfinite(solution)):
                 raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
-            if flat_reaction is not None:
-                # cells outside the system: (1 + a) u¹ = u⁰ + Δs
-                updated /= 1.0 + flat_reaction
             updated[index] = solution
-        elif flat_reaction is not None:
-            updated /= 1.0 + flat_reaction
+        return updated.reshape(u.shape)
+
+    def _reactive_step(
+        self,
+        u: NDArray[np.float64],
+        dt: float,
+        source_increment: NDArray[np.float64] | None,
+        reaction: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """:meth:`step` with a reaction: cells outside the system take ``(1 + a) u¹ = u⁰ + Δs``."""
+        flat_u = np.ascontiguousarray(u, dtype=float).ravel()
+        if source_increment is None:
+            increment = np.zeros_like(flat_u)
+        else:
+            increment = np.ascontiguousarray(source_increment, dtype=float).ravel()
+        index = self._active_index
+        updated, rhs, active_reaction, mass = reactive_right_hand_side(
+            flat_u,
+            increment,
+            np.ascontiguousarray(reaction, dtype=float).ravel(),
+            index,
+            self._active_volumes,
+        )
+        if index.size:
+            if self.theta < 1.0:
+                assert self._active_matrix is not None
+                rhs += (1.0 - self.theta) * dt * (self._active_matrix @ flat_u[index])
+            with limited_blas_threads(1):
+                prepared = self._prepare_reactive(dt, active_reaction, mass)
+                solution = self._solve(prepared, rhs, mass)
+            if not scatter_solution(updated, index, solution):
+                raise LinearSolverError(f"{self.name} diffusion solve returned non-finite values")
         return updated.reshape(u.shape)
 
     @abstractmethod
     def _prepare(self, system: sp.csr_matrix) -> Any: ...
 
     @abstractmethod
-    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any: ...
+    def _prepare_reactive(
+        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> Any:
+        """What :meth:`_solve` needs for ``V(1 + a) - θΔtK`` (``reaction`` = ``a`` and
+        ``mass`` = ``V(1 + a)`` per unknown of the system)."""
 
     @abstractmethod
     def _solve(
@@ -230,7 +278,7 @@ class DirectLUSolver(DiffusionSolver):
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
         ordered = envelope_of(system)
-        _, work = envelope_work(ordered[1])
+        _, work = envelope_work(ordered.permuted)
         if work <= self.envelope_width_limit**2 * system.shape[0]:
             return EnvelopeCholesky(system, ordered)
         ordering = self.ordering
@@ -243,34 +291,87 @@ class DirectLUSolver(DiffusionSolver):
             )
         return spla.splu(system.tocsc(), permc_spec=ordering)
 
-    reactive_tolerance: ClassVar[float] = 1e-12
+    reactive_tolerance: ClassVar[float] = 1e-1
+    """Accuracy of the reactive solve relative to the step's change (the rule of
+    :func:`pfdem.multigrid.conjugate_gradient`: ``‖x - x*‖_D ≤ ‖r‖_{D⁻¹} ≤ tol ‖x - b/m‖_D``)."""
+    drift_limit: ClassVar[float] = 1.3
+    """Refactorise the lagged reactive factor beyond this bound on κ(M⁻¹A)
+    (:func:`pfdem.lagged_factor.reaction_drift`)."""
+    iteration_limit: ClassVar[int] = 1
+    """... or within a reactive solve not converged after this many CG iterations."""
+    max_reactive_iterations: ClassVar[int] = 200
 
-    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
-        return system, self._prepared(dt)
+    def __init__(self, grid: Grid, theta: float = 1.0) -> None:
+        super().__init__(grid, theta)
+        self.lagged = LaggedFactors(self.cache_size, self.drift_limit, self.iteration_limit)
+        self.last_iterations = 0
+        self._pattern: EnvelopeCholesky | None = None
+        self._changes: list[NDArray[np.float64]] = []
+
+    def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
+        super().set_diffusivity(diffusivity)
+        self.lagged.clear()
+        self._changes.clear()
+
+    def _prepare_reactive(
+        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> Any:
+        # The sink only adds V a ≥ 0 to the diagonal. Preconditioner: the factor of this
+        # system with the reaction of an earlier step (pfdem.lagged_factor), refactorised
+        # when the reaction has drifted. An envelope factor of the same pattern (any step
+        # size) only redoes the numeric phase.
+        system = self._reactive_system(dt, mass)
+        if not np.min(reaction, initial=0.0) > -1.0:
+            # a ≤ -1 somewhere (η overshooting [0, 1] with a long step): the system is not
+            # positive definite, so no Cholesky factor or CG: a direct sparse LU solve
+            return spla.splu(system.tocsr().tocsc())
+
+        def factorise() -> Any:
+            matrix = system.tocsr()
+            if self._pattern is not None:
+                factor = self._pattern.refactorised(matrix)
+                if factor is not None:
+                    return factor
+            factor = self._prepare(matrix)
+            if isinstance(factor, EnvelopeCholesky):
+                self._pattern = factor
+            return factor
+
+        def refresh() -> LaggedFactor:
+            return self.lagged.factor_for(dt, reaction, factorise, fresh=True)
+
+        return system, self.lagged.factor_for(dt, reaction, factorise), refresh
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         if not isinstance(prepared, tuple):
             return np.asarray(prepared.solve(rhs))
-        # The sink only adds V a ≥ 0 to the diagonal: CG preconditioned by the cached
-        # factorisation of a = 0 (eigenvalues of M⁻¹A in [1, 1 + max a]) costs a few
-        # back-substitutions instead of a new factorisation; the balance is then made exact.
-        system, factor = prepared
-        preconditioner = spla.LinearOperator(system.shape, matvec=factor.solve)
-        solution, info = spla.cg(
+        system, lagged, refresh = prepared
+        unchanged = rhs / mass
+        if self._changes and self._changes[-1].shape != unchanged.shape:
+            self._changes.clear()
+        solution, iterations = lagged_solve(
             system,
             rhs,
-            x0=factor.solve(rhs),
-            rtol=self.reactive_tolerance,
-            atol=0.0,
-            M=preconditioner,
-            maxiter=200,
+            mass,
+            extrapolated_guess(unchanged, self._changes),
+            lagged,
+            refresh,
+            self.reactive_tolerance,
+            self.iteration_limit,
+            self.max_reactive_iterations,
         )
-        if info != 0:
-            raise LinearSolverError(f"LU-preconditioned CG did not converge (info={info})")
-        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
-        return np.asarray(solution + shortfall / float(np.sum(mass)))
+        if iterations > self.iteration_limit + self.max_reactive_iterations:
+            raise LinearSolverError(
+                f"reactive CG did not reach tolerance {self.reactive_tolerance:g} of the "
+                f"step's change in {self.max_reactive_iterations} iterations with a fresh factor"
+            )
+        self.last_iterations = iterations
+        solution = exact_balance(solution, rhs, mass)
+        self._changes.append(solution - unchanged)
+        del self._changes[:-2]
+        return solution
 
 
 class AMGSolver(DiffusionSolver):
@@ -303,27 +404,15 @@ class AMGSolver(DiffusionSolver):
         history: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
         return system, VCyclePreconditioner(system), history, False
 
-    def _prepare_reactive(self, system: sp.csr_matrix, dt: float) -> Any:
+    def _prepare_reactive(
+        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> Any:
         _, preconditioner, history, _ = self._prepared(dt)
-        return system, preconditioner, history, True
-
-    @staticmethod
-    def _guess(
-        unchanged: NDArray[np.float64], changes: list[NDArray[np.float64]]
-    ) -> NDArray[np.float64]:
-        """``u⁰ + Δs`` plus the diffusive change extrapolated from the last two steps
-        (``2d₋₁ - d₋₂``; ``d₋₁`` after one step, nothing before)."""
-        if len(changes) >= 2:
-            return unchanged + (2.0 * changes[-1] - changes[-2])
-        if changes:
-            return unchanged + changes[-1]
-        return unchanged
+        return self._reactive_system(dt, mass), preconditioner, history, True
 
     def _solve(
         self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        from pfdem.multigrid import conjugate_gradient
-
         system, preconditioner, history, reactive = prepared
         unchanged = rhs / mass
         changes = history[reactive]
@@ -331,7 +420,7 @@ class AMGSolver(DiffusionSolver):
             system,
             rhs,
             mass,
-            self._guess(unchanged, changes),
+            extrapolated_guess(unchanged, changes),
             preconditioner,
             self.tolerance,
             self.max_iterations,
@@ -342,10 +431,7 @@ class AMGSolver(DiffusionSolver):
                 f"AMG-CG did not reach tolerance {self.tolerance:g} of the step's change in "
                 f"{self.max_iterations} iterations"
             )
-        # Exact balance: 1ᵀK = 0 on the diffusive block, so the exact solution has
-        # Σ mass x = Σ rhs; the iteration's shortfall is spread uniformly over the block.
-        shortfall = float(np.sum(rhs) - np.dot(mass, solution))
-        solution += shortfall / float(np.sum(mass))
+        solution = exact_balance(solution, rhs, mass)
         changes.append(solution - unchanged)
         del changes[:-2]
         return solution

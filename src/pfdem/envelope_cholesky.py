@@ -18,6 +18,7 @@ It is a direct solve: the residual is round-off, like LU's.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -125,15 +126,60 @@ def _implicit_step(
     return updated, finite
 
 
-def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
-    """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
+class Envelope(NamedTuple):
+    """A symmetric matrix in reverse Cuthill-McKee order (:func:`envelope_of`)."""
+
+    order: NDArray[np.int64]
+    """Original index of each row of ``permuted``."""
+    permuted: sp.csr_matrix
+    """The matrix in that order."""
+    gather: NDArray[np.int64]
+    """``permuted.data = source.data[gather]`` for the CSR source (any matrix with its
+    stored pattern: what a refactorisation reorders)."""
+
+
+def envelope_of(matrix: sp.csr_matrix, order: NDArray[np.int64] | None = None) -> Envelope:
+    """Reverse Cuthill-McKee order of a symmetric ``matrix`` (or the given ``order``) and the
+    matrix in that order (its entries moved, not recomputed)."""
     csr = sp.csr_matrix(matrix)
-    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    if order is None:
+        order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    coo = csr.tocoo()
-    permuted = sp.csr_matrix((coo.data, (position[coo.row], position[coo.col])), shape=csr.shape)
-    return order, permuted
+    indptr, indices, gather = _permuted_pattern(csr.indptr, csr.indices, order, position)
+    permuted = sp.csr_matrix((csr.data[gather], indices, indptr), shape=csr.shape)
+    return Envelope(order, permuted, gather)
+
+
+@numba.njit(cache=True)
+def _permuted_pattern(
+    indptr: NDArray[np.int32],
+    indices: NDArray[np.int32],
+    order: NDArray[np.int64],
+    position: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """CSR pattern of ``P A Pᵀ`` (row ``i`` is row ``order[i]`` of ``A``, columns renumbered by
+    ``position`` and sorted) and the source position of each of its entries."""
+    n = order.size
+    new_indptr = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        new_indptr[i + 1] = new_indptr[i] + indptr[order[i] + 1] - indptr[order[i]]
+    new_indices = np.empty(new_indptr[n], dtype=np.int64)
+    gather = np.empty(new_indptr[n], dtype=np.int64)
+    for i in range(n):
+        start = new_indptr[i]
+        k = start
+        for p in range(indptr[order[i]], indptr[order[i] + 1]):
+            column, source = position[indices[p]], p
+            m = k  # insertion sort: rows hold a handful of entries
+            while m > start and new_indices[m - 1] > column:
+                new_indices[m] = new_indices[m - 1]
+                gather[m] = gather[m - 1]
+                m -= 1
+            new_indices[m] = column
+            gather[m] = source
+            k += 1
+    return new_indptr, new_indices, gather
 
 
 def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
@@ -153,7 +199,7 @@ class EnvelopeCholesky:
     ----------
     matrix : the matrix (CSR or any sparse format), symmetric positive definite; only its
         lower triangle (in RCM order) is read
-    ordered : ``(order, permuted)`` from :func:`envelope_of`, when already computed
+    ordered : :func:`envelope_of` of ``matrix``, when already computed
 
     Raises
     ------
@@ -163,25 +209,50 @@ class EnvelopeCholesky:
     def __init__(
         self,
         matrix: sp.spmatrix,
-        ordered: tuple[NDArray[np.int64], sp.csr_matrix] | None = None,
+        ordered: Envelope | None = None,
     ) -> None:
-        order, permuted = envelope_of(matrix) if ordered is None else ordered
+        order, permuted, gather = envelope_of(matrix) if ordered is None else ordered
         first, _ = envelope_work(permuted)
         n = first.size
         start = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.arange(n) - first + 1, out=start[1:])
-        values, failed = _factor(
-            permuted.indptr, permuted.indices, permuted.data.astype(np.float64), first, start
-        )
-        if failed >= 0:
-            raise NotPositiveDefiniteError(
-                f"envelope Cholesky: pivot {failed} of {n} is not positive (matrix not SPD)"
-            )
         self.shape = (n, n)
         self.order = order
+        self._permuted = permuted
         self._first = first
         self._start = start
-        self._values = values
+        self._values = self._factorised(permuted.data.astype(np.float64))
+        source = sp.csr_matrix(matrix)
+        self._source_pattern = (source.indptr, source.indices)
+        self._gather = gather
+
+    def _factorised(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The envelope of ``L`` for the permuted pattern with entries ``data``."""
+        permuted = self._permuted
+        values, failed = _factor(permuted.indptr, permuted.indices, data, self._first, self._start)
+        if failed >= 0:
+            raise NotPositiveDefiniteError(
+                f"envelope Cholesky: pivot {failed} of {self.shape[0]} is not positive "
+                "(matrix not SPD)"
+            )
+        return values
+
+    def refactorised(self, matrix: sp.spmatrix) -> EnvelopeCholesky | None:
+        """The factorisation of ``matrix``, reusing this factor's order and envelope (only the
+        numeric phase, ``Σ_i (i - f_i)²/2`` multiply-adds: no RCM ordering, no permuted
+        copy), or ``None`` when ``matrix`` (CSR) does not store exactly the entries of the
+        matrix this factor was built from."""
+        indptr, indices = self._source_pattern
+        if not (
+            isinstance(matrix, sp.csr_matrix | sp.csr_array)
+            and np.array_equal(matrix.indptr, indptr)
+            and np.array_equal(matrix.indices, indices)
+        ):
+            return None
+        other = object.__new__(EnvelopeCholesky)
+        other.__dict__.update(self.__dict__)
+        other._values = other._factorised(np.asarray(matrix.data, dtype=np.float64)[self._gather])
+        return other
 
     @property
     def nnz(self) -> int:

@@ -155,9 +155,10 @@ def test_semi_implicit_converges_to_explicit_and_conserves(geometry):
 
 
 def test_semi_implicit_array_path_matches_fused(monkeypatch):
-    # the reactive solve is CG to rtol 1e-12 by default; its iterates (and so c) differ by
-    # ~1e-10 between the two paths' round-off on some BLAS builds: solve to round-off here,
-    # so the comparison tests the two paths, not the solver's stopping point
+    # both paths take the same reactive solve (lagged factor, CG to 0.1 of the step's change
+    # by default), whose stopping point moves with round-off differences of its inputs (c
+    # 1.2e-10 apart on one machine): solve to round-off here, so the comparison tests the
+    # two paths, not the solver's stopping point
     monkeypatch.setattr(DirectLUSolver, "reactive_tolerance", 1e-15)
     grid = Grid((24, 30))
     fused, arrays = _stiff_film("semi_implicit", grid), _stiff_film("semi_implicit", grid)
