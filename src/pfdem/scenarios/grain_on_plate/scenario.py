@@ -12,17 +12,11 @@ exchange a named function of :mod:`pfdem.coupling`:
    polygon and F_n over it are reported beside them (``overlap_width_m``,
    ``overlap_pressure_pa``) but do not drive a_s: a_s acts on the zone's cells, so P is the
    force over the zone's surface (docs/grain_on_plate.md);
-5. κ_c map (:mod:`pfdem.coupling.diffusivity_map`, ``diffusivity_map``): film value
-   κ_c·w / film_width in the contact, ``pore_diffusivity_factor`` × that in the pore; by default
-   ("connected") every interface cell is diffusive, "legacy" cuts off the grain half of the
-   interface and the plate outside the contact, "authors" is the reference code's dilated map;
-   solute in non-diffusive cells (κ_c = 0; "connected": also κ_c < Δx²/Δt_c,
-   :func:`exchange_floor`) goes to the nearest diffusive cell (connected, authors); with
-   "connected" each such cell also exchanges through that cell at every step until the next
-   coupling (:func:`exchange_redirect`: its tilt sees that cell's c, its solute source goes
-   there), so nothing is trapped within an interval, and step 3 continues η across the
-   domain walls (a grain phase grown through the plate is not erased by a move away from its
-   bottom). Trapped / displaced solute: :meth:`GrainOnPlate.update_diffusivity`.
+5. κ_c map of ``diffusivity_map``, the push-out of the solute its non-diffusive cells hold,
+   (connected map) their exchange targets until the next coupling, and the stranded / trapped /
+   displaced fractions: :mod:`.solute_map` (its doc has the maps and the fractions). With
+   "connected" step 3 continues η across the domain walls (a grain phase grown through the
+   plate is not erased by a move away from its bottom).
 
 ``geometry = "axisymmetric"``: a sphere in (r, z) about its axis (:mod:`.geometry`): step 2
 is the axial balance F = k_n V on the overlap volume of revolution of the lower η = ½ surface
@@ -53,14 +47,6 @@ from pfdem.coupling.dem_to_pf import (
     contact_zone,
     move_phase_map,
 )
-from pfdem.coupling.diffusivity_map import (
-    DIFFUSIVITY_MAPS,
-    build_diffusivity_map,
-    exchange_floor,
-    install_exchange_targets,
-    install_map,
-    stranded_split,
-)
 from pfdem.coupling.pf_to_dem import grain_polygon
 from pfdem.driver.simulation import SimulationDivergedError
 from pfdem.grid import Grid
@@ -81,6 +67,7 @@ from pfdem.scenarios.grain_on_plate.geometry import (
     overlap_width,
     penetration_for_overlap,
 )
+from pfdem.scenarios.grain_on_plate.solute_map import SoluteMap
 
 log = logging.getLogger(__name__)
 
@@ -93,7 +80,7 @@ class DEMEquilibriumError(SimulationDivergedError):
         self.status = status
 
 
-class GrainOnPlate(Scenario):
+class GrainOnPlate(SoluteMap, Scenario):
     name = "grain_on_plate"
     section = GrainOnPlateSection
 
@@ -116,7 +103,6 @@ class GrainOnPlate(Scenario):
         self.plate_mask = np.zeros(self.grid.shape, dtype=bool)
         self.plate_mask[:, : self.plate_top] = True
         c = np.full(self.grid.shape, config.chemistry.c_eq_mol_per_m3)
-        self.film_diffusivity_m2_per_s = s.diffusivity_times_width_m3_per_s / s.film_width_m
         grain_volume = (
             4.0 / 3.0 * math.pi * s.grain_radius_m**3
             if self.axisymmetric
@@ -141,10 +127,7 @@ class GrainOnPlate(Scenario):
         self.coupling_time_s = 0.0
         self.contact: dict[str, float] = {}
         self.dem_status = ""
-        self.stranded_fraction = 0.0
-        self.trapped_fraction = 0.0
-        self.displaced_fraction = 0.0
-        self.coupling_mass_error = 0.0
+        self.init_solute_map()
 
     @classmethod
     def largest_solid_activity(cls, config: Config) -> tuple[float, str]:
@@ -252,8 +235,7 @@ class GrainOnPlate(Scenario):
         )
         dy, force, self.dem_status, dem_width_m = self.dem_equilibrium(vertices)
         before = float(self.grid.integrate(model.eta[0]))
-        rule = DIFFUSIVITY_MAPS[s.diffusivity_map]
-        outside = "nearest" if rule.phase_continued_at_walls else "zero"
+        outside = self.phase_outside()
         model.eta[0] = move_phase_map(model.eta[0], (0.0, dy), spacing=dx, outside=outside)
         self.remap_mass += model.params.beta * (before - float(self.grid.integrate(model.eta[0])))
         if self.couplings == 0:
@@ -296,49 +278,6 @@ class GrainOnPlate(Scenario):
             "overlap_pressure_pa": dem_pressure,
         }
         self.couplings += 1
-
-    def update_diffusivity(self, zone: NDArray[np.bool_]) -> None:
-        """κ_c map of ``diffusivity_map`` for the current η and contact zone; push-out and
-        (connected map) the exchange targets of its non-diffusive cells until the next coupling.
-
-        Records, over Σ V|c - c_eq| before the push-out, ``stranded_fraction`` (solute in the new
-        map's non-diffusive cells: what the push-out moves), ``trapped_fraction`` (in cells
-        non-diffusive through the last interval) and ``displaced_fraction`` (in cells the new
-        map made non-diffusive; :func:`stranded_split`); ``coupling_mass_error``: the relative
-        change of ∫(c + βη) by the map switch and push-out (round-off)."""
-        s, model = self.s, self.model
-        film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
-        diffusivity = build_diffusivity_map(
-            s.diffusivity_map,
-            model.eta,
-            zone,
-            film,
-            s.pore_diffusivity_factor * film,
-            self.plate_mask,
-            s.contact_criterion,
-        )
-        floor = self.map_floor()
-        volumes = self.grid.cell_volumes
-        split = stranded_split(model.c, model.diffusivity, diffusivity, volumes, floor=floor)
-        self.stranded_fraction = split.stranded_fraction
-        self.trapped_fraction = split.trapped_fraction
-        self.displaced_fraction = split.displaced_fraction
-        before = model.conserved_mass()
-        install_map(model, s.diffusivity_map, diffusivity, floor)
-        self.coupling_mass_error = abs(model.conserved_mass() - before) / abs(before)
-
-    def map_floor(self) -> float:
-        """κ_c under which a cell is non-diffusive for the run's map (internal):
-        :meth:`nondiffusive_floor` for maps with ``effective_floor``, else 0 (κ_c = 0 only)."""
-        if not DIFFUSIVITY_MAPS[self.s.diffusivity_map].effective_floor:
-            return 0.0
-        film = float(self.scaling.diffusivity_to_internal(self.film_diffusivity_m2_per_s))
-        return self.nondiffusive_floor(film)
-
-    def nondiffusive_floor(self, film: float) -> float:
-        """Non-diffusive below this κ_c (internal): Δx²/Δt_c, at most the film value."""
-        interval = self.scaling.time_to_internal(self.s.coupling_interval_s)
-        return min(exchange_floor(interval), film)
 
     def before_step(self, dt: float) -> None:
         if self.model.time >= self.next_coupling * (1 - 1e-12):
@@ -459,12 +398,10 @@ class GrainOnPlate(Scenario):
         "coupling_mass_error",
     )
 
-    split_scalars = ("trapped_fraction", "displaced_fraction")  # older checkpoints: 0
-
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
         state["grain_on_plate.contact"] = dict(self.contact)
-        state.update({f"grain_on_plate.{k}": getattr(self, k) for k in self.split_scalars})
+        state.update(self.solute_state())
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
@@ -479,7 +416,4 @@ class GrainOnPlate(Scenario):
             state = {**state, key: last}
         super().load_state_dict(state)
         self.contact = {k: float(v) for k, v in state["grain_on_plate.contact"].items()}
-        for key in self.split_scalars:
-            setattr(self, key, float(state.get(f"grain_on_plate.{key}", 0.0)))
-        if self.contact:  # the loaded map's exchange targets (none before the first coupling)
-            install_exchange_targets(self.model, self.s.diffusivity_map, self.map_floor())
+        self.load_solute_state(state, coupled=bool(self.contact))
