@@ -7,7 +7,9 @@ stays inside the envelope of ``A``: row ``i`` of ``L`` is non-zero only in colum
 
     L_ij = (A_ij - Σ_{k = max(f_i, f_j)}^{j-1} L_ik L_jk) / L_jj,   L_ii = √(A_ii - Σ_k L_ik²),
 
-and solved by one forward (``L y = b``) and one backward (``Lᵀ x = y``) sweep. The work is
+and solved by one forward (``L y = b``) and one backward (``Lᵀ x = y``) sweep, four rows at a
+time (:func:`_blocks`, :func:`_solve`: the row-by-row arithmetic in the same order, twice as
+fast: 88 against 184 µs on Table 2's system of 3 845 unknowns). The work is
 ``Σ_i (i - f_i)²/2`` multiply-adds to factorise and ``2 Σ_i (i - f_i)`` per solve, so this is
 the right factorisation where the envelope is narrow: on the indentation test's system (the
 film band and the well, 5 395 unknowns, RCM envelope ≤ 31) it factorises in ~1 ms and solves
@@ -66,33 +68,127 @@ def _factor(
     return values, -1
 
 
+BLOCK = 4
+"""Rows per block of the solve's layout (:func:`_blocks`)."""
+
+
+@numba.njit(cache=True)
+def _blocks(
+    values: NDArray[np.float64], first: NDArray[np.int64], start: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """``L`` regrouped for the sweeps of :func:`_solve`, four rows at a time.
+
+    Block ``b`` holds rows ``i = 4b .. 4b+3``. Its columns ``F_b .. i-1`` (``F_b`` the
+    smallest first column of its rows) are stored column by column, the four rows' entries
+    side by side (``joint[4 (bstart[b] + k - F_b) + r] = L[i+r, k]``, 0 outside a row's
+    envelope); its own lower triangle and diagonal are ``tri[b]`` (6 + 4 entries, 0 outside
+    the envelope). A missing last row (``n`` not a multiple of 4) has diagonal 1 and no
+    entries. Returns ``(bfirst, bstart, joint, tri)``.
+    """
+    n = first.size
+    nb = (n + 3) // 4
+    bfirst = np.empty(nb, dtype=np.int64)
+    bstart = np.zeros(nb + 1, dtype=np.int64)
+    for b in range(nb):
+        i = 4 * b
+        f = i
+        for r in range(min(4, n - i)):
+            f = min(f, first[i + r])
+        bfirst[b] = f
+        bstart[b + 1] = bstart[b] + (i - f)
+    joint = np.zeros(4 * bstart[nb])
+    tri = np.zeros((nb, 10))
+    for b in range(nb):
+        i = 4 * b
+        f = bfirst[b]
+        p = 4 * bstart[b]
+        for r in range(4):
+            row = i + r
+            if row >= n:
+                tri[b, 6 + r] = 1.0
+                continue
+            fr = first[row]
+            base = start[row] - fr
+            for k in range(max(fr, f), i):
+                joint[p + 4 * (k - f) + r] = values[base + k]
+            for q in range(r):
+                if i + q >= fr:
+                    tri[b, r * (r - 1) // 2 + q] = values[base + i + q]
+            tri[b, 6 + r] = values[base + row]
+    return bfirst, bstart, joint, tri
+
+
 @numba.njit(cache=True)
 def _solve(
-    values: NDArray[np.float64],
-    first: NDArray[np.int64],
-    start: NDArray[np.int64],
+    bfirst: NDArray[np.int64],
+    bstart: NDArray[np.int64],
+    joint: NDArray[np.float64],
+    tri: NDArray[np.float64],
     order: NDArray[np.int64],
     rhs: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """x with L Lᵀ x[order] = rhs[order] (forward then backward sweep)."""
-    n = first.size
-    y = np.empty(n)
+    """x with L Lᵀ x[order] = rhs[order] (forward then backward sweep), ``L`` as laid out by
+    :func:`_blocks`.
+
+    Each row's operations are those of the row-by-row sweeps, in the same order (the forward
+    sweep subtracts ``L_ik y_k`` for ascending ``k``, the backward sweep applies the rows in
+    descending order to each ``y_k``; an entry outside the envelope subtracts a zero), so the
+    result is the same to the last bit. Four rows at a time, the forward sweep runs four
+    independent sums over one loop and the backward sweep reads and writes each ``y_k`` once
+    per block instead of once per row: one loop exit per four rows, which the branch
+    predictor misses (once per row, it set the row-by-row sweeps' pace: ~3 cycles per entry,
+    docs/performance.md).
+    """
+    n = order.size
+    nb = bfirst.size
+    y = np.zeros(4 * nb)
     for i in range(n):
         y[i] = rhs[order[i]]
-    for i in range(n):
-        fi = first[i]
-        base = start[i] - fi
-        s = y[i]
-        for k in range(fi, i):
-            s -= values[base + k] * y[k]
-        y[i] = s / values[base + i]
-    for i in range(n - 1, -1, -1):
-        fi = first[i]
-        base = start[i] - fi
-        xi = y[i] / values[base + i]
-        y[i] = xi
-        for k in range(fi, i):
-            y[k] -= values[base + k] * xi
+    for b in range(nb):
+        i = 4 * b
+        p = 4 * bstart[b]
+        s0 = y[i]
+        s1 = y[i + 1]
+        s2 = y[i + 2]
+        s3 = y[i + 3]
+        for k in range(bfirst[b], i):
+            yk = y[k]
+            s0 -= joint[p] * yk
+            s1 -= joint[p + 1] * yk
+            s2 -= joint[p + 2] * yk
+            s3 -= joint[p + 3] * yk
+            p += 4
+        t = tri[b]
+        y0 = s0 / t[6]
+        s1 -= t[0] * y0
+        y1 = s1 / t[7]
+        s2 -= t[1] * y0
+        s2 -= t[2] * y1
+        y2 = s2 / t[8]
+        s3 -= t[3] * y0
+        s3 -= t[4] * y1
+        s3 -= t[5] * y2
+        y[i] = y0
+        y[i + 1] = y1
+        y[i + 2] = y2
+        y[i + 3] = s3 / t[9]
+    for b in range(nb - 1, -1, -1):
+        i = 4 * b
+        t = tri[b]
+        x3 = y[i + 3] / t[9]
+        x2 = (y[i + 2] - t[5] * x3) / t[8]
+        x1 = ((y[i + 1] - t[4] * x3) - t[2] * x2) / t[7]
+        x0 = (((y[i] - t[3] * x3) - t[1] * x2) - t[0] * x1) / t[6]
+        y[i] = x0
+        y[i + 1] = x1
+        y[i + 2] = x2
+        y[i + 3] = x3
+        p = 4 * bstart[b]
+        for k in range(bfirst[b], i):
+            y[k] = (((y[k] - joint[p + 3] * x3) - joint[p + 2] * x2) - joint[p + 1] * x1) - joint[
+                p
+            ] * x0
+            p += 4
     out = np.empty(n)
     for i in range(n):
         out[order[i]] = y[i]
@@ -101,9 +197,10 @@ def _solve(
 
 @numba.njit(cache=True)
 def _implicit_step(
-    values: NDArray[np.float64],
-    first: NDArray[np.int64],
-    start: NDArray[np.int64],
+    bfirst: NDArray[np.int64],
+    bstart: NDArray[np.int64],
+    joint: NDArray[np.float64],
+    tri: NDArray[np.float64],
     order: NDArray[np.int64],
     u: NDArray[np.float64],
     increment: NDArray[np.float64],
@@ -116,7 +213,7 @@ def _implicit_step(
     rhs = np.empty(index.size)
     for k in range(index.size):
         rhs[k] = volumes[k] * updated[index[k]]
-    solution = _solve(values, first, start, order, rhs)
+    solution = _solve(bfirst, bstart, joint, tri, order, rhs)
     finite = True
     for k in range(index.size):
         x = solution[k]
@@ -179,14 +276,13 @@ class EnvelopeCholesky:
             )
         self.shape = (n, n)
         self.order = order
-        self._first = first
-        self._start = start
-        self._values = values
+        self._nnz = int(values.size)
+        self._blocks = _blocks(values, first, start)
 
     @property
     def nnz(self) -> int:
         """Stored entries of ``L`` (its envelope)."""
-        return int(self._values.size)
+        return self._nnz
 
     def implicit_step(
         self,
@@ -199,13 +295,11 @@ class EnvelopeCholesky:
         ``u¹ = u + Δs`` outside them, ``A u¹[index] = V (u + Δs)[index]`` on them (``A`` this
         matrix, ``V`` = ``volumes`` of those cells); returns ``u¹`` (flat) and whether it is
         finite."""
-        return _implicit_step(
-            self._values, self._first, self._start, self.order, u, increment, index, volumes
-        )
+        return _implicit_step(*self._blocks, self.order, u, increment, index, volumes)
 
     def solve(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
         """``A⁻¹ rhs`` (one right-hand side)."""
         b = np.ascontiguousarray(rhs, dtype=np.float64)
         if b.shape != (self.shape[0],):
             raise ValueError(f"rhs shape {b.shape} != ({self.shape[0]},)")
-        return _solve(self._values, self._first, self._start, self.order, b)
+        return _solve(*self._blocks, self.order, b)

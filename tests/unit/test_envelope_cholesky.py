@@ -11,6 +11,7 @@ from pfdem.diffusion import DirectLUSolver, make_diffusion_solver
 from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     NotPositiveDefiniteError,
+    _factor,
     envelope_of,
     envelope_work,
 )
@@ -72,3 +73,42 @@ def test_direct_solver_picks_by_envelope_width(monkeypatch):
         results[limit] = u
     default = results[DirectLUSolver.envelope_width_limit]
     np.testing.assert_allclose(results[0.0], default, rtol=1e-12)
+
+
+def _row_sweeps(a: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+    """The row-by-row sweeps in plain Python floats (the reference of the blocked ones):
+    forward ``y_i = (b_i - Σ_k L_ik y_k) / L_ii`` for ascending k, backward row by row
+    from the last."""
+    order, permuted = envelope_of(a)
+    first, _ = envelope_work(permuted)
+    n = first.size
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.arange(n) - first + 1, out=start[1:])
+    values, failed = _factor(
+        permuted.indptr, permuted.indices, permuted.data.astype(float), first, start
+    )
+    assert failed == -1
+    y = [float(b[o]) for o in order]
+    for i in range(n):
+        base = int(start[i] - first[i])
+        s = y[i]
+        for k in range(int(first[i]), i):
+            s -= float(values[base + k]) * y[k]
+        y[i] = s / float(values[base + i])
+    for i in range(n - 1, -1, -1):
+        base = int(start[i] - first[i])
+        xi = y[i] / float(values[base + i])
+        y[i] = xi
+        for k in range(int(first[i]), i):
+            y[k] -= float(values[base + k]) * xi
+    out = np.empty(n)
+    out[order] = y
+    return out
+
+
+@pytest.mark.parametrize("shape", [(30, 17), (13, 7), (5, 1)])  # n = 510, 91, 5: n mod 4 = 2, 3, 1
+def test_blocked_sweeps_give_the_row_sweeps_to_the_bit(shape):
+    """Four rows at a time, the same operations in the same order: identical results."""
+    a = _system(Grid(shape, geometry="axisymmetric"))
+    b = np.random.default_rng(1).random(a.shape[0]) + 0.5
+    np.testing.assert_array_equal(EnvelopeCholesky(a).solve(b), _row_sweeps(a, b))
