@@ -81,3 +81,30 @@ def test_max_rate_propagates_nan():
     model.eta[0, 2, 3] = np.nan
     model.step(1e-3)
     assert np.isnan(model.last_max_rate)
+
+
+def test_max_abs_coupled_tilt_and_state_check_match_numpy():
+    """The four-way maximum is the maximum of the array formula, for every length mod 4;
+    the one-pass state check says what min/max of η and finite sums say."""
+    from pfdem.phasefield.kernels import max_abs_coupled_tilt, state_is_sound
+    from pfdem.phasefield.tilt import coupled_tilt
+
+    rng = np.random.default_rng(5)
+    for size in (1, 2, 3, 4, 5, 103):
+        c = rng.random(size) * 2.0
+        a_s = 1.0 + rng.random(size)
+        expected = float(np.max(np.abs(coupled_tilt(c, a_s, 0.7, 0.2))))
+        assert max_abs_coupled_tilt(c, a_s, 0.7, 0.2) == expected
+        eta = rng.random((2, size))
+        assert state_is_sound(eta, a_s, c, -0.5, 1.5)
+        for bad in (np.nan, 1.6, -0.6, np.inf):
+            broken = eta.copy()
+            broken[1, size - 1] = bad
+            assert not state_is_sound(broken, a_s, c, -0.5, 1.5)
+        for array in (a_s, c):
+            keep = array[0]
+            array[0] = np.inf
+            assert not state_is_sound(eta, a_s, c, -0.5, 1.5)
+            array[0] = np.nan
+            assert not state_is_sound(eta, a_s, c, -0.5, 1.5)
+            array[0] = keep

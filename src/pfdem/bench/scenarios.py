@@ -4,6 +4,7 @@ paper's §2 against its 20 min budget (both on this machine, in one run).
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -53,8 +54,16 @@ def section2_benchmark(quick: bool = False) -> dict[str, Any]:
     from pfdem.campaigns.section2 import reproduce_section2
 
     out = Path("runs") / "section2"
+    before = os.times()
     report = reproduce_section2(out, workers=2)
+    after = os.times()
     wall = float(report["wall_time_s"])
+    # the pool's workers have exited (and been waited for) by now: their CPU time is the
+    # children's; on a shared machine CPU time moves far less than wall time
+    parent_cpu = (after.user - before.user) + (after.system - before.system)
+    workers_cpu = (after.children_user - before.children_user) + (
+        after.children_system - before.children_system
+    )
     return {
         "value": wall,
         "unit": "s wall",
@@ -68,6 +77,9 @@ def section2_benchmark(quick: bool = False) -> dict[str, Any]:
         "budget_s": SECTION2_BUDGET_S,
         "ratio_to_budget": wall / SECTION2_BUDGET_S,
         "within_budget": wall <= SECTION2_BUDGET_S,
+        "cpu_time_s": parent_cpu + workers_cpu,
+        "cpu_time_parent_s": parent_cpu,
+        "cpu_time_workers_s": workers_cpu,
         "all_cases_completed": all(c["ok"] for c in report["campaigns"].values()),
         "calibration_relative_error": report["calibration"]["relative_error"],
     }

@@ -51,7 +51,8 @@ def front_positions(
     -------
     positions, shape of ``eta`` without ``axis``
     """
-    moved = np.moveaxis(eta, axis, -1)
+    # along the last axis already (the indenter's z): no moveaxis call (~5 µs per step)
+    moved = eta if axis in (-1, eta.ndim - 1) else np.moveaxis(eta, axis, -1)
     if moved.ndim == 2 and moved.dtype == np.float64:
         return _front_positions_2d(moved, float(spacing), float(level))
     return front_positions_array(moved, spacing, level)

@@ -349,8 +349,45 @@ def max_abs_coupled_tilt(
     """max |k (a_s - c)| without temporaries (see :func:`pfdem.phasefield.tilt.coupled_tilt`)."""
     flat_c = c.ravel()
     flat_a = solid_activity.ravel()
-    largest = 0.0
-    for n in range(flat_c.size):
+    # four running maxima (the maximum is exact in any order): no chain of dependent
+    # comparisons through every cell
+    m0 = m1 = m2 = m3 = 0.0
+    size = flat_c.size
+    full = size - size % 4
+    for n in range(0, full, 4):
+        d0 = flat_a[n] - flat_c[n]
+        d1 = flat_a[n + 1] - flat_c[n + 1]
+        d2 = flat_a[n + 2] - flat_c[n + 2]
+        d3 = flat_a[n + 3] - flat_c[n + 3]
+        m0 = max(m0, abs((k_diss if d0 > 0.0 else k_prec) * d0))
+        m1 = max(m1, abs((k_diss if d1 > 0.0 else k_prec) * d1))
+        m2 = max(m2, abs((k_diss if d2 > 0.0 else k_prec) * d2))
+        m3 = max(m3, abs((k_diss if d3 > 0.0 else k_prec) * d3))
+    for n in range(full, size):
         drive = flat_a[n] - flat_c[n]
-        largest = max(largest, abs((k_diss if drive > 0.0 else k_prec) * drive))
-    return largest
+        m0 = max(m0, abs((k_diss if drive > 0.0 else k_prec) * drive))
+    return max(max(m0, m1), max(m2, m3))
+
+
+@numba.njit(cache=True)
+def state_is_sound(
+    eta: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    c: NDArray[np.float64],
+    eta_low: float,
+    eta_high: float,
+) -> bool:
+    """Every η in ``[eta_low, eta_high]`` (NaN is not) and every a_s and c finite: one pass,
+    no branch per cell (``v - v`` is 0 for a finite v, NaN otherwise)."""
+    sound = True
+    flat = eta.ravel()
+    for n in range(flat.size):
+        v = flat[n]
+        sound &= (v >= eta_low) & (v <= eta_high)
+    flat = solid_activity.ravel()
+    for n in range(flat.size):
+        sound &= flat[n] - flat[n] == 0.0
+    flat = c.ravel()
+    for n in range(flat.size):
+        sound &= flat[n] - flat[n] == 0.0
+    return sound

@@ -11,7 +11,7 @@ from pfdem.config import ConfigError, load_config
 from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.front import front_positions, front_positions_array
 from pfdem.scenarios.indentation.config import paper_label_to_si
-from pfdem.scenarios.indentation.kernels import film_start_update
+from pfdem.scenarios.indentation.kernels import film_start_update, lowest_front
 from pfdem.scenarios.indentation.scenario import Indentation, regime
 from pfdem.scenarios.indentation.zones import (
     IndentationCells,
@@ -110,6 +110,13 @@ def test_front_positions_compiled_edge_columns():
     got = front_positions(eta, axis=1)
     np.testing.assert_array_equal(got, expected)
     assert np.isnan(got[0]) and got[1] == 3.0 and got[2] == pytest.approx(1.5 + 0.2 / 0.6)
+
+
+def test_lowest_front_is_nanmin():
+    front = np.array([np.nan, 7.5, 3.25, np.nan, 1.0, 9.0])
+    assert lowest_front(front, 4) == np.nanmin(front[:4]) == 3.25
+    assert lowest_front(front, 6) == 1.0
+    assert np.isnan(lowest_front(np.full(3, np.nan), 3))
 
 
 def test_regime_thresholds():

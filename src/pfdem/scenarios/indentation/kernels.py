@@ -121,3 +121,15 @@ def saturations(
                 fluid += volumes[i, j]
     sat_film = weighted / fluid if fluid > 0.0 else np.nan
     return sat_well, sat_film
+
+
+@numba.njit(cache=True)
+def lowest_front(front: NDArray[np.float64], radius: int) -> float:
+    """``nanmin(front[:radius])`` (NaN when every column is NaN), without NumPy's
+    per-call overhead (~6 µs a step)."""
+    lowest = np.nan
+    for i in range(radius):
+        z = front[i]
+        if z < lowest or (np.isnan(lowest) and not np.isnan(z)):
+            lowest = z
+    return lowest

@@ -36,6 +36,7 @@ from pfdem.scenarios.indentation.config import IndentationSection
 from pfdem.scenarios.indentation.kernels import (
     activity_with_control,
     film_start_update,
+    lowest_front,
     saturations,
 )
 from pfdem.scenarios.indentation.zones import (
@@ -236,7 +237,7 @@ class Indentation(Scenario):
         return self.evacuation_period / STEPS_PER_EVACUATION
 
     def should_stop(self) -> str | None:
-        lowest = float(np.nanmin(self.front[: self.cells.radius]))
+        lowest = lowest_front(self.front, self.cells.radius)
         if lowest < self.cells.film / 2 + self.config.phase_field.interface_width_cells:
             return "the front reached the bottom of the material"
         return None
