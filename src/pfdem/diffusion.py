@@ -35,7 +35,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from pfdem.blas_threads import limited_blas_threads
-from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of, envelope_work
+from pfdem.envelope_cholesky import EnvelopeCholesky, rcm_envelope
 from pfdem.grid import Grid
 from pfdem.operators import FACE_MEANS, diffusion_matrix
 
@@ -191,7 +191,7 @@ class DirectLUSolver(DiffusionSolver):
 
     ``V - θΔt K`` is symmetric positive definite (``K`` symmetric negative semi-definite,
     ``V > 0``). In reverse Cuthill-McKee order its envelope is measured
-    (:func:`pfdem.envelope_cholesky.envelope_work`); when the RMS envelope width is at most
+    (:func:`pfdem.envelope_cholesky.rcm_envelope`); when the RMS envelope width is at most
     :attr:`envelope_width_limit` the factorisation is
     :class:`~pfdem.envelope_cholesky.EnvelopeCholesky` (compiled, fill only inside the
     envelope). Measured on the §2 indentation systems (2 cores, minimum of 30): RMS width
@@ -229,10 +229,9 @@ class DirectLUSolver(DiffusionSolver):
         return "MMD_AT_PLUS_A" if share >= self.dense_fraction else "COLAMD"
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
-        ordered = envelope_of(system)
-        _, work = envelope_work(ordered[1])
+        order, first, work = rcm_envelope(system)
         if work <= self.envelope_width_limit**2 * system.shape[0]:
-            return EnvelopeCholesky(system, ordered)
+            return EnvelopeCholesky(system, (order, first))
         ordering = self.ordering
         if ordering == "MMD_AT_PLUS_A":
             return spla.splu(

@@ -37,16 +37,19 @@ def _factor(
     indptr: NDArray[np.int32],
     indices: NDArray[np.int32],
     data: NDArray[np.float64],
+    position: NDArray[np.int64],
     first: NDArray[np.int64],
     start: NDArray[np.int64],
 ) -> tuple[NDArray[np.float64], int]:
-    """Envelope Cholesky of the permuted CSR matrix; returns (values, failed pivot or -1)."""
+    """Envelope Cholesky of the CSR matrix with its row and column ``r`` moved to
+    ``position[r]`` (no permuted copy is built); returns (values, failed pivot or -1)."""
     n = first.size
     values = np.zeros(start[n])
-    for i in range(n):
+    for row in range(n):
+        i = position[row]
         base = start[i] - first[i]
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
+        for p in range(indptr[row], indptr[row + 1]):
+            j = position[indices[p]]
             if j <= i:
                 values[base + j] += data[p]
     for i in range(n):
@@ -222,6 +225,47 @@ def _implicit_step(
     return updated, finite
 
 
+@numba.njit(cache=True)
+def _first_columns(
+    indptr: NDArray[np.int32], indices: NDArray[np.int32], position: NDArray[np.int64]
+) -> NDArray[np.int64]:
+    """First column of each row of the matrix permuted by ``position`` (row ``r`` is row
+    ``position[r]``, likewise the columns), read from the unpermuted CSR arrays."""
+    n = position.size
+    first = np.arange(n)
+    for row in range(n):
+        i = position[row]
+        for p in range(indptr[row], indptr[row + 1]):
+            j = position[indices[p]]
+            if j < first[i]:
+                first[i] = j
+    return first
+
+
+def rcm_envelope(
+    matrix: sp.spmatrix,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], int]:
+    """Reverse Cuthill-McKee order of a symmetric ``matrix``, the first column of each row in
+    that order and Σ_i (i - f_i)²: what :func:`envelope_of` and :func:`envelope_work` give,
+    without building the permuted matrix (0.2 against 0.9 ms on Table 2's system)."""
+    csr = sp.csr_matrix(matrix)
+    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    first = _first_columns(csr.indptr, csr.indices, _inverse(order))
+    return order, first, _work(first)
+
+
+def _inverse(order: NDArray[np.int64]) -> NDArray[np.int64]:
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    return position
+
+
+def _work(first: NDArray[np.int64]) -> int:
+    """Σ_i (i - f_i)², the envelope's factorisation work (twice the multiply-adds)."""
+    width = np.arange(first.size) - first
+    return int(np.sum(width.astype(np.float64) ** 2))
+
+
 def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
     """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
     csr = sp.csr_matrix(matrix)
@@ -239,8 +283,7 @@ def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
     rows = np.repeat(np.arange(n), np.diff(permuted.indptr))
     first = np.arange(n, dtype=np.int64)
     np.minimum.at(first, rows, permuted.indices.astype(np.int64))
-    width = np.arange(n) - first
-    return first, int(np.sum(width.astype(np.float64) ** 2))
+    return first, _work(first)
 
 
 class EnvelopeCholesky:
@@ -250,7 +293,7 @@ class EnvelopeCholesky:
     ----------
     matrix : the matrix (CSR or any sparse format), symmetric positive definite; only its
         lower triangle (in RCM order) is read
-    ordered : ``(order, permuted)`` from :func:`envelope_of`, when already computed
+    ordered : ``(order, first)`` from :func:`rcm_envelope`, when already computed
 
     Raises
     ------
@@ -260,15 +303,15 @@ class EnvelopeCholesky:
     def __init__(
         self,
         matrix: sp.spmatrix,
-        ordered: tuple[NDArray[np.int64], sp.csr_matrix] | None = None,
+        ordered: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
     ) -> None:
-        order, permuted = envelope_of(matrix) if ordered is None else ordered
-        first, _ = envelope_work(permuted)
+        csr = sp.csr_matrix(matrix)
+        order, first = rcm_envelope(csr)[:2] if ordered is None else ordered
         n = first.size
         start = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.arange(n) - first + 1, out=start[1:])
         values, failed = _factor(
-            permuted.indptr, permuted.indices, permuted.data.astype(np.float64), first, start
+            csr.indptr, csr.indices, csr.data.astype(np.float64), _inverse(order), first, start
         )
         if failed >= 0:
             raise NotPositiveDefiniteError(

@@ -14,6 +14,7 @@ from pfdem.envelope_cholesky import (
     _factor,
     envelope_of,
     envelope_work,
+    rcm_envelope,
 )
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
@@ -45,6 +46,16 @@ def test_envelope_is_the_rcm_profile():
     assert sorted(order.tolist()) == list(range(n))
     assert work == n - 1
     assert EnvelopeCholesky(a).nnz == 2 * n - 1
+
+
+def test_rcm_envelope_is_envelope_of_and_work_without_the_permuted_matrix():
+    a = _system(Grid((23, 11), geometry="axisymmetric"))
+    order, permuted = envelope_of(a)
+    first, work = envelope_work(permuted)
+    got_order, got_first, got_work = rcm_envelope(a)
+    np.testing.assert_array_equal(got_order, order)
+    np.testing.assert_array_equal(got_first, first)
+    assert got_work == work
 
 
 def test_not_positive_definite_is_refused():
@@ -84,8 +95,9 @@ def _row_sweeps(a: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
     n = first.size
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.arange(n) - first + 1, out=start[1:])
+    identity = np.arange(n, dtype=np.int64)
     values, failed = _factor(
-        permuted.indptr, permuted.indices, permuted.data.astype(float), first, start
+        permuted.indptr, permuted.indices, permuted.data.astype(float), identity, first, start
     )
     assert failed == -1
     y = [float(b[o]) for o in order]

@@ -215,9 +215,14 @@ class Simulation:
         if not model.eta.size:
             self._diagnose_state()
             return
-        arrays = (model.eta, model.solid_activity, model.c)
-        if all(a.flags.c_contiguous and a.dtype == np.float64 for a in arrays):
-            if state_is_sound(*arrays, *ETA_BOUNDS):
+        eta, a_s, c = model.eta, model.solid_activity, model.c
+        if (
+            eta.flags.c_contiguous
+            and a_s.flags.c_contiguous
+            and c.flags.c_contiguous
+            and eta.dtype == a_s.dtype == c.dtype == np.float64
+        ):
+            if state_is_sound(eta, a_s, c, ETA_BOUNDS[0], ETA_BOUNDS[1]):
                 return
             self._diagnose_state()
             return

@@ -385,11 +385,11 @@ class PhaseFieldModel:
         coupled = self.prescribed_tilt is None
         shape = self.grid.shape
         if self.prescribed_tilt is None:
-            activity = np.ascontiguousarray(np.broadcast_to(self.solid_activity, shape))
+            activity = _full_contiguous(self.solid_activity, shape)
             prescribed = self._source  # unused by the kernel
         else:
             activity = self._source  # unused by the kernel
-            prescribed = np.ascontiguousarray(np.broadcast_to(self.prescribed_tilt, shape))
+            prescribed = _full_contiguous(self.prescribed_tilt, shape)
         if not (self.eta.flags.c_contiguous and self.eta.dtype == np.float64):
             self.eta = np.array(self.eta, dtype=float, order="C")
         if self._eta_next.shape != self.eta.shape:
@@ -484,3 +484,11 @@ class PhaseFieldModel:
         self.time = float(state["time"])
         self.steps = int(state["steps"])
         self.last_max_rate = float(state["last_max_rate"])
+
+
+def _full_contiguous(values: NDArray[np.float64], shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``values`` broadcast to ``shape`` as a C-contiguous float array: the array itself when
+    it is one already (no ``broadcast_to``, ~5 µs a step)."""
+    if values.shape == shape and values.dtype == np.float64 and values.flags.c_contiguous:
+        return values
+    return np.ascontiguousarray(np.broadcast_to(values, shape), dtype=float)

@@ -15,6 +15,7 @@ the indenter, the ``tube`` columns outside it. From the bottom up:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,11 +32,11 @@ class IndentationCells:
     material: int
     indenter_height: int
 
-    @property
+    @cached_property  # read a few times every step
     def shape(self) -> tuple[int, int]:
         return (self.radius + self.tube, self.material + self.indenter_height + self.well)
 
-    @property
+    @cached_property
     def well_start(self) -> int:
         return self.shape[1] - self.well
 
