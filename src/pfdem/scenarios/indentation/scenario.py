@@ -135,9 +135,6 @@ class Indentation(Scenario):
         )
         self.zones = zones
         self.front = front
-        under = np.zeros(self.grid.shape, dtype=bool)
-        under[: self.cells.radius, :] = True
-        self._under = under
         self._area_under = float(self.grid.cell_volumes[: self.cells.radius, 0].sum())
         self.initial_height = self.front_height()
         # evacuation and saturation bookkeeping (internal time, SI integrals)
@@ -186,10 +183,11 @@ class Indentation(Scenario):
 
     def _evacuate(self) -> None:
         model = self.model
-        well = self.zones.well
-        excess = (model.c - 1.0) * self.grid.cell_volumes
-        self.removed += float(excess[well].sum())
-        model.c[well] = 1.0
+        # the well is the top rows (zones.well): slices select its cells in the mask's order
+        top = self.cells.well_start
+        excess = (model.c[:, top:] - 1.0) * self.grid.cell_volumes[:, top:]
+        self.removed += float(excess.ravel().sum())
+        model.c[:, top:] = 1.0
         elapsed = model.time - self.last_evacuation
         if self.s.evacuation_mode == "target_saturation" and elapsed > 0:
             mean_sat = (self.sat_well_integral - self.sat_well_at_last_evacuation) / (
@@ -245,8 +243,11 @@ class Indentation(Scenario):
     # -- measures ---------------------------------------------------------------------------
     def front_height(self) -> float:
         """Mean solid height under the indenter, ∫_{r<d/2} η dV / A (internal length)."""
-        volume = float(np.sum(self.model.eta[0][self._under] * self.grid.cell_volumes[self._under]))
-        return volume / self._area_under
+        # the columns under the indenter are the first ``radius`` rows of the arrays: the same
+        # entries in the same (C) order as a boolean mask selects them, without the mask
+        radius = self.cells.radius
+        product = self.model.eta[0][:radius] * self.grid.cell_volumes[:radius]
+        return float(np.sum(product.ravel())) / self._area_under
 
     def well_saturation(self) -> float:
         c = self.model.c[self.zones.well]
@@ -269,10 +270,11 @@ class Indentation(Scenario):
     def measure(self) -> dict[str, float]:
         length = self.scaling.length_m
         under_front = self.front[: self.cells.radius]
+        height = self.front_height()
         return {
             "time_s": self.time_s,
-            "displacement_m": (self.initial_height - self.front_height()) * length,
-            "front_height_m": self.front_height() * length,
+            "displacement_m": (self.initial_height - height) * length,
+            "front_height_m": height * length,
             "front_crossing_mean_m": float(np.nanmean(under_front)) * length,
             "front_roughness_m": float(np.nanstd(under_front)) * length,
             "sat_film": self.sat_film_now,
