@@ -77,9 +77,9 @@ def section2_benchmark(quick: bool = False) -> dict[str, Any]:
         "budget_s": SECTION2_BUDGET_S,
         "ratio_to_budget": wall / SECTION2_BUDGET_S,
         "within_budget": wall <= SECTION2_BUDGET_S,
-        "cpu_time_s": parent_cpu + workers_cpu,
-        "cpu_time_parent_s": parent_cpu,
-        "cpu_time_workers_s": workers_cpu,
+        "cpu_time_s": round(parent_cpu + workers_cpu, 2),
+        "cpu_time_parent_s": round(parent_cpu, 2),
+        "cpu_time_workers_s": round(workers_cpu, 2),
         "all_cases_completed": all(c["ok"] for c in report["campaigns"].values()),
         "calibration_relative_error": report["calibration"]["relative_error"],
     }
