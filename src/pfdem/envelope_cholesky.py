@@ -7,7 +7,9 @@ stays inside the envelope of ``A``: row ``i`` of ``L`` is non-zero only in colum
 
     L_ij = (A_ij - Σ_{k = max(f_i, f_j)}^{j-1} L_ik L_jk) / L_jj,   L_ii = √(A_ii - Σ_k L_ik²),
 
-and solved by one forward (``L y = b``) and one backward (``Lᵀ x = y``) sweep. The work is
+and solved by one forward (``L y = b``) and one backward (``Lᵀ x = y``) sweep, four rows at a
+time (:func:`_blocks`, :func:`_solve`: the row-by-row arithmetic in the same order, twice as
+fast: 88 against 184 µs on Table 2's system of 3 845 unknowns). The work is
 ``Σ_i (i - f_i)²/2`` multiply-adds to factorise and ``2 Σ_i (i - f_i)`` per solve, so this is
 the right factorisation where the envelope is narrow: on the indentation test's system (the
 film band and the well, 5 395 unknowns, RCM envelope ≤ 31) it factorises in ~1 ms and solves
@@ -18,7 +20,6 @@ It is a direct solve: the residual is round-off, like LU's.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -36,16 +37,19 @@ def _factor(
     indptr: NDArray[np.int32],
     indices: NDArray[np.int32],
     data: NDArray[np.float64],
+    position: NDArray[np.int64],
     first: NDArray[np.int64],
     start: NDArray[np.int64],
 ) -> tuple[NDArray[np.float64], int]:
-    """Envelope Cholesky of the permuted CSR matrix; returns (values, failed pivot or -1)."""
+    """Envelope Cholesky of the CSR matrix with its row and column ``r`` moved to
+    ``position[r]`` (no permuted copy is built); returns (values, failed pivot or -1)."""
     n = first.size
     values = np.zeros(start[n])
-    for i in range(n):
+    for row in range(n):
+        i = position[row]
         base = start[i] - first[i]
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
+        for p in range(indptr[row], indptr[row + 1]):
+            j = position[indices[p]]
             if j <= i:
                 values[base + j] += data[p]
     for i in range(n):
@@ -67,33 +71,129 @@ def _factor(
     return values, -1
 
 
+_U = numba.uint64
+
+
+@numba.njit(cache=True)
+def _blocks(
+    values: NDArray[np.float64], first: NDArray[np.int64], start: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """``L`` regrouped for the sweeps of :func:`_solve`, four rows at a time.
+
+    Block ``b`` holds rows ``i = 4b .. 4b+3``. Its columns ``F_b .. i-1`` (``F_b`` the
+    smallest first column of its rows) are stored column by column, the four rows' entries
+    side by side (``joint[4 (bstart[b] + k - F_b) + r] = L[i+r, k]``, 0 outside a row's
+    envelope); its own lower triangle and diagonal are ``tri[b]`` (6 + 4 entries, 0 outside
+    the envelope). A missing last row (``n`` not a multiple of 4) has diagonal 1 and no
+    entries. Returns ``(bfirst, bstart, joint, tri)``.
+    """
+    n = first.size
+    nb = (n + 3) // 4
+    bfirst = np.empty(nb, dtype=np.int64)
+    bstart = np.zeros(nb + 1, dtype=np.int64)
+    for b in range(nb):
+        i = 4 * b
+        f = i
+        for r in range(min(4, n - i)):
+            f = min(f, first[i + r])
+        bfirst[b] = f
+        bstart[b + 1] = bstart[b] + (i - f)
+    joint = np.zeros(4 * bstart[nb])
+    tri = np.zeros((nb, 10))
+    for b in range(nb):
+        i = 4 * b
+        f = bfirst[b]
+        p = 4 * bstart[b]
+        for r in range(4):
+            row = i + r
+            if row >= n:
+                tri[b, 6 + r] = 1.0
+                continue
+            fr = first[row]
+            base = start[row] - fr
+            for k in range(max(fr, f), i):
+                joint[p + 4 * (k - f) + r] = values[base + k]
+            for q in range(r):
+                if i + q >= fr:
+                    tri[b, r * (r - 1) // 2 + q] = values[base + i + q]
+            tri[b, 6 + r] = values[base + row]
+    return bfirst, bstart, joint, tri
+
+
 @numba.njit(cache=True)
 def _solve(
-    values: NDArray[np.float64],
-    first: NDArray[np.int64],
-    start: NDArray[np.int64],
+    bfirst: NDArray[np.int64],
+    bstart: NDArray[np.int64],
+    joint: NDArray[np.float64],
+    tri: NDArray[np.float64],
     order: NDArray[np.int64],
     rhs: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """x with L Lᵀ x[order] = rhs[order] (forward then backward sweep)."""
-    n = first.size
-    y = np.empty(n)
+    """x with L Lᵀ x[order] = rhs[order] (forward then backward sweep), ``L`` as laid out by
+    :func:`_blocks`.
+
+    Each row's operations are those of the row-by-row sweeps, in the same order (the forward
+    sweep subtracts ``L_ik y_k`` for ascending ``k``, the backward sweep applies the rows in
+    descending order to each ``y_k``; an entry outside the envelope subtracts a zero), so the
+    result is the same to the last bit. Four rows at a time, the forward sweep runs four
+    independent sums over one loop and the backward sweep reads and writes each ``y_k`` once
+    per block instead of once per row: one loop exit per four rows, which the branch
+    predictor misses (once per row, it set the row-by-row sweeps' pace: ~3 cycles per entry,
+    docs/performance.md).
+    """
+    n = order.size
+    nb = bfirst.size
+    y = np.zeros(4 * nb)
     for i in range(n):
         y[i] = rhs[order[i]]
-    for i in range(n):
-        fi = first[i]
-        base = start[i] - fi
-        s = y[i]
-        for k in range(fi, i):
-            s -= values[base + k] * y[k]
-        y[i] = s / values[base + i]
-    for i in range(n - 1, -1, -1):
-        fi = first[i]
-        base = start[i] - fi
-        xi = y[i] / values[base + i]
-        y[i] = xi
-        for k in range(fi, i):
-            y[k] -= values[base + k] * xi
+    # unsigned indices in the inner loops: no negative-index wrap-around test per load
+    # (15 % of the solve)
+    one, two, three, four = _U(1), _U(2), _U(3), _U(4)
+    for b in range(nb):
+        i = 4 * b
+        p = _U(4 * bstart[b])
+        s0 = y[i]
+        s1 = y[i + 1]
+        s2 = y[i + 2]
+        s3 = y[i + 3]
+        for k in range(_U(bfirst[b]), _U(i)):
+            yk = y[k]
+            s0 -= joint[p] * yk
+            s1 -= joint[p + one] * yk
+            s2 -= joint[p + two] * yk
+            s3 -= joint[p + three] * yk
+            p += four
+        t = tri[b]
+        y0 = s0 / t[6]
+        s1 -= t[0] * y0
+        y1 = s1 / t[7]
+        s2 -= t[1] * y0
+        s2 -= t[2] * y1
+        y2 = s2 / t[8]
+        s3 -= t[3] * y0
+        s3 -= t[4] * y1
+        s3 -= t[5] * y2
+        y[i] = y0
+        y[i + 1] = y1
+        y[i + 2] = y2
+        y[i + 3] = s3 / t[9]
+    for b in range(nb - 1, -1, -1):
+        i = 4 * b
+        t = tri[b]
+        x3 = y[i + 3] / t[9]
+        x2 = (y[i + 2] - t[5] * x3) / t[8]
+        x1 = ((y[i + 1] - t[4] * x3) - t[2] * x2) / t[7]
+        x0 = (((y[i] - t[3] * x3) - t[1] * x2) - t[0] * x1) / t[6]
+        y[i] = x0
+        y[i + 1] = x1
+        y[i + 2] = x2
+        y[i + 3] = x3
+        p = _U(4 * bstart[b])
+        for k in range(_U(bfirst[b]), _U(i)):
+            y[k] = (
+                ((y[k] - joint[p + three] * x3) - joint[p + two] * x2) - joint[p + one] * x1
+            ) - joint[p] * x0
+            p += four
     out = np.empty(n)
     for i in range(n):
         out[order[i]] = y[i]
@@ -102,9 +202,10 @@ def _solve(
 
 @numba.njit(cache=True)
 def _implicit_step(
-    values: NDArray[np.float64],
-    first: NDArray[np.int64],
-    start: NDArray[np.int64],
+    bfirst: NDArray[np.int64],
+    bstart: NDArray[np.int64],
+    joint: NDArray[np.float64],
+    tri: NDArray[np.float64],
     order: NDArray[np.int64],
     u: NDArray[np.float64],
     increment: NDArray[np.float64],
@@ -117,7 +218,7 @@ def _implicit_step(
     rhs = np.empty(index.size)
     for k in range(index.size):
         rhs[k] = volumes[k] * updated[index[k]]
-    solution = _solve(values, first, start, order, rhs)
+    solution = _solve(bfirst, bstart, joint, tri, order, rhs)
     finite = True
     for k in range(index.size):
         x = solution[k]
@@ -126,60 +227,56 @@ def _implicit_step(
     return updated, finite
 
 
-class Envelope(NamedTuple):
-    """A symmetric matrix in reverse Cuthill-McKee order (:func:`envelope_of`)."""
+@numba.njit(cache=True)
+def _first_columns(
+    indptr: NDArray[np.int32], indices: NDArray[np.int32], position: NDArray[np.int64]
+) -> NDArray[np.int64]:
+    """First column of each row of the matrix permuted by ``position`` (row ``r`` is row
+    ``position[r]``, likewise the columns), read from the unpermuted CSR arrays."""
+    n = position.size
+    first = np.arange(n)
+    for row in range(n):
+        i = position[row]
+        for p in range(indptr[row], indptr[row + 1]):
+            j = position[indices[p]]
+            if j < first[i]:
+                first[i] = j
+    return first
 
-    order: NDArray[np.int64]
-    """Original index of each row of ``permuted``."""
-    permuted: sp.csr_matrix
-    """The matrix in that order."""
-    gather: NDArray[np.int64]
-    """``permuted.data = source.data[gather]`` for the CSR source (any matrix with its
-    stored pattern: what a refactorisation reorders)."""
 
-
-def envelope_of(matrix: sp.csr_matrix, order: NDArray[np.int64] | None = None) -> Envelope:
-    """Reverse Cuthill-McKee order of a symmetric ``matrix`` (or the given ``order``) and the
-    matrix in that order (its entries moved, not recomputed)."""
+def rcm_envelope(
+    matrix: sp.spmatrix,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], int]:
+    """Reverse Cuthill-McKee order of a symmetric ``matrix``, the first column of each row in
+    that order and Σ_i (i - f_i)²: what :func:`envelope_of` and :func:`envelope_work` give,
+    without building the permuted matrix (0.2 against 0.9 ms on Table 2's system)."""
     csr = sp.csr_matrix(matrix)
-    if order is None:
-        order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    first = _first_columns(csr.indptr, csr.indices, _inverse(order))
+    return order, first, _work(first)
+
+
+def _inverse(order: NDArray[np.int64]) -> NDArray[np.int64]:
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    indptr, indices, gather = _permuted_pattern(csr.indptr, csr.indices, order, position)
-    permuted = sp.csr_matrix((csr.data[gather], indices, indptr), shape=csr.shape)
-    return Envelope(order, permuted, gather)
+    return position
 
 
-@numba.njit(cache=True)
-def _permuted_pattern(
-    indptr: NDArray[np.int32],
-    indices: NDArray[np.int32],
-    order: NDArray[np.int64],
-    position: NDArray[np.int64],
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """CSR pattern of ``P A Pᵀ`` (row ``i`` is row ``order[i]`` of ``A``, columns renumbered by
-    ``position`` and sorted) and the source position of each of its entries."""
-    n = order.size
-    new_indptr = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        new_indptr[i + 1] = new_indptr[i] + indptr[order[i] + 1] - indptr[order[i]]
-    new_indices = np.empty(new_indptr[n], dtype=np.int64)
-    gather = np.empty(new_indptr[n], dtype=np.int64)
-    for i in range(n):
-        start = new_indptr[i]
-        k = start
-        for p in range(indptr[order[i]], indptr[order[i] + 1]):
-            column, source = position[indices[p]], p
-            m = k  # insertion sort: rows hold a handful of entries
-            while m > start and new_indices[m - 1] > column:
-                new_indices[m] = new_indices[m - 1]
-                gather[m] = gather[m - 1]
-                m -= 1
-            new_indices[m] = column
-            gather[m] = source
-            k += 1
-    return new_indptr, new_indices, gather
+def _work(first: NDArray[np.int64]) -> int:
+    """Σ_i (i - f_i)², the envelope's factorisation work (twice the multiply-adds)."""
+    width = np.arange(first.size) - first
+    return int(np.sum(width.astype(np.float64) ** 2))
+
+
+def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
+    """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
+    csr = sp.csr_matrix(matrix)
+    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    coo = csr.tocoo()
+    permuted = sp.csr_matrix((coo.data, (position[coo.row], position[coo.col])), shape=csr.shape)
+    return order, permuted
 
 
 def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
@@ -188,8 +285,7 @@ def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
     rows = np.repeat(np.arange(n), np.diff(permuted.indptr))
     first = np.arange(n, dtype=np.int64)
     np.minimum.at(first, rows, permuted.indices.astype(np.int64))
-    width = np.arange(n) - first
-    return first, int(np.sum(width.astype(np.float64) ** 2))
+    return first, _work(first)
 
 
 class EnvelopeCholesky:
@@ -199,7 +295,7 @@ class EnvelopeCholesky:
     ----------
     matrix : the matrix (CSR or any sparse format), symmetric positive definite; only its
         lower triangle (in RCM order) is read
-    ordered : :func:`envelope_of` of ``matrix``, when already computed
+    ordered : ``(order, first)`` from :func:`rcm_envelope`, when already computed
 
     Raises
     ------
@@ -209,39 +305,45 @@ class EnvelopeCholesky:
     def __init__(
         self,
         matrix: sp.spmatrix,
-        ordered: Envelope | None = None,
+        ordered: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
     ) -> None:
-        order, permuted, gather = envelope_of(matrix) if ordered is None else ordered
-        first, _ = envelope_work(permuted)
+        csr = sp.csr_matrix(matrix)
+        order, first = rcm_envelope(csr)[:2] if ordered is None else ordered
         n = first.size
         start = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.arange(n) - first + 1, out=start[1:])
         self.shape = (n, n)
         self.order = order
-        self._permuted = permuted
+        self._position = _inverse(order)
         self._first = first
         self._start = start
-        self._values = self._factorised(permuted.data.astype(np.float64))
-        source = sp.csr_matrix(matrix)
-        self._source_pattern = (source.indptr, source.indices)
-        self._gather = gather
+        self._source_pattern = (csr.indptr, csr.indices)
+        self._factorise(csr.data)
 
-    def _factorised(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The envelope of ``L`` for the permuted pattern with entries ``data``."""
-        permuted = self._permuted
-        values, failed = _factor(permuted.indptr, permuted.indices, data, self._first, self._start)
+    def _factorise(self, data: NDArray[np.float64]) -> None:
+        """The numeric phase: ``L`` of the stored pattern with entries ``data``."""
+        indptr, indices = self._source_pattern
+        values, failed = _factor(
+            indptr,
+            indices,
+            np.asarray(data, dtype=np.float64),
+            self._position,
+            self._first,
+            self._start,
+        )
         if failed >= 0:
             raise NotPositiveDefiniteError(
                 f"envelope Cholesky: pivot {failed} of {self.shape[0]} is not positive "
                 "(matrix not SPD)"
             )
-        return values
+        self._nnz = int(values.size)
+        self._blocks = _blocks(values, self._first, self._start)
 
     def refactorised(self, matrix: sp.spmatrix) -> EnvelopeCholesky | None:
         """The factorisation of ``matrix``, reusing this factor's order and envelope (only the
-        numeric phase, ``Σ_i (i - f_i)²/2`` multiply-adds: no RCM ordering, no permuted
-        copy), or ``None`` when ``matrix`` (CSR) does not store exactly the entries of the
-        matrix this factor was built from."""
+        numeric phase, ``Σ_i (i - f_i)²/2`` multiply-adds: no RCM ordering), or ``None`` when
+        ``matrix`` (CSR) does not store exactly the entries of the matrix this factor was
+        built from."""
         indptr, indices = self._source_pattern
         if not (
             isinstance(matrix, sp.csr_matrix | sp.csr_array)
@@ -251,13 +353,13 @@ class EnvelopeCholesky:
             return None
         other = object.__new__(EnvelopeCholesky)
         other.__dict__.update(self.__dict__)
-        other._values = other._factorised(np.asarray(matrix.data, dtype=np.float64)[self._gather])
+        other._factorise(matrix.data)
         return other
 
     @property
     def nnz(self) -> int:
         """Stored entries of ``L`` (its envelope)."""
-        return int(self._values.size)
+        return self._nnz
 
     def implicit_step(
         self,
@@ -270,13 +372,11 @@ class EnvelopeCholesky:
         ``u¹ = u + Δs`` outside them, ``A u¹[index] = V (u + Δs)[index]`` on them (``A`` this
         matrix, ``V`` = ``volumes`` of those cells); returns ``u¹`` (flat) and whether it is
         finite."""
-        return _implicit_step(
-            self._values, self._first, self._start, self.order, u, increment, index, volumes
-        )
+        return _implicit_step(*self._blocks, self.order, u, increment, index, volumes)
 
     def solve(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
         """``A⁻¹ rhs`` (one right-hand side)."""
         b = np.ascontiguousarray(rhs, dtype=np.float64)
         if b.shape != (self.shape[0],):
             raise ValueError(f"rhs shape {b.shape} != ({self.shape[0]},)")
-        return _solve(self._values, self._first, self._start, self.order, b)
+        return _solve(*self._blocks, self.order, b)

@@ -11,8 +11,10 @@ from pfdem.diffusion import DirectLUSolver, make_diffusion_solver
 from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     NotPositiveDefiniteError,
+    _factor,
     envelope_of,
     envelope_work,
+    rcm_envelope,
 )
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
@@ -39,11 +41,21 @@ def test_envelope_is_the_rcm_profile():
     """A tridiagonal matrix has envelope width 1 in any RCM order: Σ (i - f_i)² = n - 1."""
     n = 50
     a = sp.diags([-np.ones(n - 1), 4 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1]).tocsr()
-    order, permuted, _ = envelope_of(a)
+    order, permuted = envelope_of(a)
     _, work = envelope_work(permuted)
     assert sorted(order.tolist()) == list(range(n))
     assert work == n - 1
     assert EnvelopeCholesky(a).nnz == 2 * n - 1
+
+
+def test_rcm_envelope_is_envelope_of_and_work_without_the_permuted_matrix():
+    a = _system(Grid((23, 11), geometry="axisymmetric"))
+    order, permuted = envelope_of(a)
+    first, work = envelope_work(permuted)
+    got_order, got_first, got_work = rcm_envelope(a)
+    np.testing.assert_array_equal(got_order, order)
+    np.testing.assert_array_equal(got_first, first)
+    assert got_work == work
 
 
 def test_not_positive_definite_is_refused():
@@ -72,3 +84,43 @@ def test_direct_solver_picks_by_envelope_width(monkeypatch):
         results[limit] = u
     default = results[DirectLUSolver.envelope_width_limit]
     np.testing.assert_allclose(results[0.0], default, rtol=1e-12)
+
+
+def _row_sweeps(a: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+    """The row-by-row sweeps in plain Python floats (the reference of the blocked ones):
+    forward ``y_i = (b_i - Σ_k L_ik y_k) / L_ii`` for ascending k, backward row by row
+    from the last."""
+    order, permuted = envelope_of(a)
+    first, _ = envelope_work(permuted)
+    n = first.size
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.arange(n) - first + 1, out=start[1:])
+    identity = np.arange(n, dtype=np.int64)
+    values, failed = _factor(
+        permuted.indptr, permuted.indices, permuted.data.astype(float), identity, first, start
+    )
+    assert failed == -1
+    y = [float(b[o]) for o in order]
+    for i in range(n):
+        base = int(start[i] - first[i])
+        s = y[i]
+        for k in range(int(first[i]), i):
+            s -= float(values[base + k]) * y[k]
+        y[i] = s / float(values[base + i])
+    for i in range(n - 1, -1, -1):
+        base = int(start[i] - first[i])
+        xi = y[i] / float(values[base + i])
+        y[i] = xi
+        for k in range(int(first[i]), i):
+            y[k] -= float(values[base + k]) * xi
+    out = np.empty(n)
+    out[order] = y
+    return out
+
+
+@pytest.mark.parametrize("shape", [(30, 17), (13, 7), (5, 1)])  # n = 510, 91, 5: n mod 4 = 2, 3, 1
+def test_blocked_sweeps_give_the_row_sweeps_to_the_bit(shape):
+    """Four rows at a time, the same operations in the same order: identical results."""
+    a = _system(Grid(shape, geometry="axisymmetric"))
+    b = np.random.default_rng(1).random(a.shape[0]) + 0.5
+    np.testing.assert_array_equal(EnvelopeCholesky(a).solve(b), _row_sweeps(a, b))

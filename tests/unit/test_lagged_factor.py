@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of
+from pfdem.envelope_cholesky import EnvelopeCholesky
 from pfdem.grid import Grid
 from pfdem.lagged_factor import LaggedFactors, ShiftedMatrix, reaction_drift
 from pfdem.operators import diffusion_matrix
@@ -81,15 +81,6 @@ def test_refactorised_envelope_factor_solves_the_new_matrix_and_refuses_other_pa
     band = -1e-3 * np.ones(volumes.size - 3)
     other = (second + sp.diags([band, band], [3, -3])).tocsr()  # two more stored diagonals
     assert factor.refactorised(other) is None
-
-
-def test_envelope_order_moves_the_entries_and_gathers_them():
-    grid = Grid((12, 7))
-    k, volumes = _operator(grid)
-    matrix = _reactive(k, volumes, 1.0, np.zeros(volumes.size)).tocsr()
-    order, permuted, gather = envelope_of(matrix)
-    np.testing.assert_array_equal(permuted.toarray(), matrix.toarray()[np.ix_(order, order)])
-    np.testing.assert_array_equal(permuted.data, matrix.data[gather])
 
 
 def test_refactorisation_rule_counts():
