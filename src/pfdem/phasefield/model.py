@@ -14,7 +14,8 @@ Hence ``∫(c + β Σ_j η_j)`` is conserved to round-off in a closed (zero-flux
 the step. The step is the largest ``Δt_ref 2^(-k/2)`` below the explicit stability limit
 ``2 s / (ρ(∇²) κ + 2h + 6 max|e_d| + 1.5 β k_max)`` (the last term is the local η-c exchange)
 and the accuracy limit ``max Δη``, ``Δt_ref`` being the limit without tilt, capped by the
-user; the ladder keeps the number of distinct steps (hence LU factorisations) small.
+user; the ladder keeps the number of distinct steps (hence LU factorisations) small (the
+rules: :mod:`pfdem.phasefield.step_size`).
 
 Semi-implicit scheme (``allen_cahn_scheme = "semi_implicit"``, IMEX): in the coupled problems
 the stiffest term is not the Laplacian but the η-c exchange: dissolving η raises c by β Δη,
@@ -47,7 +48,6 @@ Unset (the default), the step is unchanged.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,13 +61,14 @@ from pfdem.phasefield import kernels
 from pfdem.phasefield.free_energy import explicit_step_limit
 from pfdem.phasefield.implicit_allen_cahn import HelmholtzSolver, imex_rk2_step
 from pfdem.phasefield.redirect import SourceRedirect
+from pfdem.phasefield.step_size import LADDER_RATIO, StepSizeRules
 from pfdem.phasefield.tilt import coupled_tilt
+
+__all__ = ["ALLEN_CAHN_SCHEMES", "LADDER_RATIO", "PhaseFieldModel", "PhaseFieldParameters"]
+# LADDER_RATIO re-exported: the step-size rules live in pfdem.phasefield.step_size
 
 ALLEN_CAHN_SCHEMES = ("explicit", "semi_implicit", "imex_rk2")
 """Time schemes of the Allen-Cahn step (see the module docstring)."""
-
-LADDER_RATIO = math.sqrt(2.0)
-"""Ratio between successive allowed steps (at most a factor √2 below the limit)."""
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class PhaseFieldParameters:
     beta: float
 
 
-class PhaseFieldModel:
+class PhaseFieldModel(StepSizeRules):
     """State and step of the coupled model on one grid.
 
     Parameters
@@ -108,6 +109,8 @@ class PhaseFieldModel:
         IMEX, Laplacian and exchange implicit, step from ``max_eta_change`` only, see
         :mod:`pfdem.phasefield.implicit_allen_cahn`)
     """
+
+    params: PhaseFieldParameters
 
     def __init__(
         self,
@@ -251,104 +254,6 @@ class PhaseFieldModel:
         return self.grid.integrate(self.c + self.params.beta * self.eta.sum(axis=0))
 
     # -- stepping ---------------------------------------------------------------------------
-    @property
-    def chemical_stiffness(self) -> float:
-        """Rate 1.5 β k_max of the local η-c exchange (u = a_s - c relaxes as -6βkη(1-η)u).
-
-        Zero when the tilt is prescribed (no feedback of c on η) or the exchange is implicit
-        (``allen_cahn_scheme = "semi_implicit"``).
-        """
-        return self._exchange_rate() if self.allen_cahn_scheme == "explicit" else 0.0
-
-    def _exchange_rate(self) -> float:
-        """1.5 β k_max whatever the scheme (0 with a prescribed tilt)."""
-        if self.prescribed_tilt is not None:
-            return 0.0
-        return 1.5 * self.params.beta * max(self.params.k_diss, self.params.k_prec)
-
-    @property
-    def largest_dt(self) -> float:
-        """No step of this model is longer (internal time).
-
-        ``dt_ref`` for the explicit and semi-implicit schemes; for ``"imex_rk2"`` the explicit
-        reaction's limit at zero tilt, ``2 s / (2h)`` (:meth:`suggest_dt`), within ``dt_max``.
-        """
-        if self._helmholtz is None:
-            return self.dt_ref
-        reaction_limit = self.stability_safety / self.params.barrier_height
-        return reaction_limit if self.dt_max is None else min(reaction_limit, self.dt_max)
-
-    def suggest_dt(self, bound: float | None = None) -> float:
-        """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits.
-
-        ``"imex_rk2"``: no diffusion or exchange limit; the largest ladder step
-        ``dt_ref 2^(k/2)`` (k of either sign, at most ``dt_max``) with
-        ``Δt max|∂η/∂t| ≤ max_eta_change``, the rate being that of the last step (before the
-        first, the explicit rate of the state), and within the explicit reaction's own limit
-        ``2 s / (2h + 6 max|e_d|)``.
-
-        ``bound``: the longest step (internal time) the caller's own time scales allow (a
-        scenario's :meth:`~pfdem.scenarios.base.Scenario.step_bound`); the step is then the
-        largest ladder step within ``max(bound, Δt_x)``, with ``Δt_x = 2 s / (ρκ + 2h +
-        6 max|e_d| + 1.5 β k)`` the explicit scheme's limit with the exchange term: a bound
-        never makes a step shorter than the explicit scheme's, so explicit runs are
-        unchanged by it and an implicit run never takes more steps than an explicit one.
-        """
-        dt = self._accuracy_dt() if self._helmholtz is not None else self._ladder_dt()
-        if bound is None or dt <= bound:
-            return dt
-        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
-        within = max(bound, self._explicit_limit(tilt_max, self._exchange_rate()))
-        if dt <= within:
-            return dt
-        rungs = math.floor(math.log(within / self.dt_ref, LADDER_RATIO) + 1e-12)
-        return self.dt_ref * LADDER_RATIO**rungs
-
-    def _explicit_limit(self, tilt_max: float, exchange: float) -> float:
-        """Forward Euler's stability step ``s 2 / (ρκ + 2h + 6 max|e_d| + exchange)``
-        (internal time), ``exchange`` the η-c exchange rate it must resolve (0 when implicit)."""
-        p = self.params
-        return (
-            self.stability_safety
-            * 2.0
-            / (self._rho * p.kappa + 2.0 * p.barrier_height + 6.0 * tilt_max + exchange)
-        )
-
-    def _ladder_dt(self) -> float:
-        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
-        limit = self._explicit_limit(tilt_max, self.chemical_stiffness)
-        if self.last_max_rate > 0.0:
-            limit = min(limit, self.max_eta_change / self.last_max_rate)
-        if limit >= self.dt_ref:
-            return self.dt_ref
-        rungs = math.ceil(math.log(self.dt_ref / limit, LADDER_RATIO) - 1e-12)
-        return self.dt_ref * LADDER_RATIO**-rungs
-
-    def _accuracy_dt(self) -> float:
-        rate = self.last_max_rate
-        if rate <= 0.0 and self.eta.size:
-            rate = float(np.max(np.abs(self.allen_cahn_rate(self.tilt()))))
-        p = self.params
-        reaction_limit = (
-            self.stability_safety * 2.0 / (2.0 * p.barrier_height + 6.0 * self._max_abs_tilt())
-        )
-        limit = reaction_limit if rate <= 0.0 else min(self.max_eta_change / rate, reaction_limit)
-        rungs = math.floor(math.log(limit / self.dt_ref, LADDER_RATIO))
-        dt = self.dt_ref * LADDER_RATIO**rungs
-        return dt if self.dt_max is None else min(dt, self.dt_max)
-
-    def _max_abs_tilt(self) -> float:
-        if self.prescribed_tilt is not None:
-            return float(np.max(np.abs(self.prescribed_tilt)))
-        p = self.params
-        if self.solid_activity.shape != self.grid.shape:
-            return float(np.max(np.abs(self.tilt())))
-        return float(
-            kernels.max_abs_coupled_tilt(
-                self.seen_c(), np.ascontiguousarray(self.solid_activity), p.k_diss, p.k_prec
-            )
-        )
-
     @property
     def _implicit_exchange(self) -> bool:
         return self.allen_cahn_scheme == "semi_implicit" and self.prescribed_tilt is None
