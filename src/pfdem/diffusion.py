@@ -34,6 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from pfdem.amg_diffusion import AMGConjugateGradient
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.envelope_cholesky import EnvelopeCholesky, envelope_of, envelope_work
 from pfdem.grid import Grid
@@ -45,12 +46,8 @@ from pfdem.lagged_factor import (
     reactive_right_hand_side,
     scatter_solution,
 )
-from pfdem.multigrid import conjugate_gradient, exact_balance, extrapolated_guess
+from pfdem.multigrid import LinearSolverError, exact_balance, extrapolated_guess
 from pfdem.operators import FACE_MEANS, diffusion_matrix
-
-
-class LinearSolverError(RuntimeError):
-    """The implicit solve failed (no convergence or a singular system)."""
 
 
 class DiffusionSolver(ABC):
@@ -374,21 +371,12 @@ class DirectLUSolver(DiffusionSolver):
         return solution
 
 
-class AMGSolver(DiffusionSolver):
-    """Smoothed-aggregation AMG V-cycle as preconditioner of conjugate gradients.
-
-    The hierarchy (:class:`pfdem.multigrid.VCyclePreconditioner`) is built once per step size
-    and reused. CG stops when its error bound is below ``tolerance`` times the step's diffusive
-    change (:func:`pfdem.multigrid.conjugate_gradient`); it starts from ``u⁰ + Δs`` plus the
-    diffusive change extrapolated from the last two steps at this Δt (a warm start: in a time
-    loop that change varies slowly, and one or two V-cycles per step are usually enough). The
-    warm start is only a guess: the rule does not depend on it. The balance is then made exact
-    (the shortfall of ``Σ m x`` against ``Σ b`` is spread uniformly over the system), so
-    ``Σ V u`` is conserved to round-off whatever the tolerance.
-    """
+class AMGSolver(AMGConjugateGradient, DiffusionSolver):
+    """Smoothed-aggregation AMG V-cycle as preconditioner of conjugate gradients, CG stopped
+    at ``tolerance`` times the step's diffusive change, warm-started (the solve:
+    :class:`pfdem.amg_diffusion.AMGConjugateGradient`)."""
 
     name = "amg"
-    max_iterations: ClassVar[int] = 500
 
     def __init__(self, grid: Grid, theta: float = 1.0, tolerance: float = 1e-4) -> None:
         super().__init__(grid, theta)
@@ -396,45 +384,6 @@ class AMGSolver(DiffusionSolver):
             raise ValueError(f"AMG tolerance must be in (0, 1), got {tolerance}")
         self.tolerance = tolerance
         self.last_iterations = 0
-
-    def _prepare(self, system: sp.csr_matrix) -> Any:
-        from pfdem.multigrid import VCyclePreconditioner
-
-        # the last two diffusive changes of the plain (False) and reactive (True) solves at Δt
-        history: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
-        return system, VCyclePreconditioner(system), history, False
-
-    def _prepare_reactive(
-        self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]
-    ) -> Any:
-        _, preconditioner, history, _ = self._prepared(dt)
-        return self._reactive_system(dt, mass), preconditioner, history, True
-
-    def _solve(
-        self, prepared: Any, rhs: NDArray[np.float64], mass: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        system, preconditioner, history, reactive = prepared
-        unchanged = rhs / mass
-        changes = history[reactive]
-        solution, iterations = conjugate_gradient(
-            system,
-            rhs,
-            mass,
-            extrapolated_guess(unchanged, changes),
-            preconditioner,
-            self.tolerance,
-            self.max_iterations,
-        )
-        self.last_iterations = iterations
-        if iterations > self.max_iterations:
-            raise LinearSolverError(
-                f"AMG-CG did not reach tolerance {self.tolerance:g} of the step's change in "
-                f"{self.max_iterations} iterations"
-            )
-        solution = exact_balance(solution, rhs, mass)
-        changes.append(solution - unchanged)
-        del changes[:-2]
-        return solution
 
 
 def make_diffusion_solver(

@@ -34,6 +34,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+
+class LinearSolverError(RuntimeError):
+    """The implicit solve failed (no convergence or a singular system); re-exported by
+    :mod:`pfdem.diffusion`."""
+
+
 MAX_COARSE = 2000
 """Largest coarsest level of the hierarchy, solved directly by sparse LU [unknowns]."""
 
