@@ -11,9 +11,13 @@ memory (fonts, the Agg canvas), then reads the scenario's name from its standard
 figure module and waits. At the end of the run the parent sends it the run folder and the
 :class:`~pfdem.io.run_data.RunRecord` (pickled) and the child draws with the same
 :func:`~pfdem.plots.run_figures.draw_finished_run` as the parent would, so the figures are
-byte-identical. The parent process never imports matplotlib. :meth:`FigureProcess.start_drawing`
-hands the record over from a thread and returns at once (the parent waits for the run's last
-files meanwhile); :meth:`FigureProcess.finish_drawing` waits for the figures.
+byte-identical. Where the parent's thread policy counts two usable cores at the hand-over
+(:func:`~pfdem.thread_policy.usable_cores`; the parent only waits for files then) the child
+forks a second drawer and the two split the figures (:mod:`pfdem.plots.drawers`), else it
+draws them alone. The parent process never imports matplotlib.
+:meth:`FigureProcess.start_drawing` hands the record over from a thread and returns at once
+(the parent waits for the run's last files meanwhile); :meth:`FigureProcess.finish_drawing`
+waits for the figures.
 
 If the run stops before its end, :meth:`FigureProcess.close` closes the child's input: the
 child reads an end of file and exits without drawing (a child never told its scenario is
@@ -39,6 +43,10 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # not imported: pfdem run starts this process before numpy is imported
     from pfdem.io.run_data import RunRecord
 
+CHILD_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""Set for the child: numpy's BLAS then starts no thread pool at import (the figures need
+none), so the child has one thread and may fork a second drawer (:mod:`pfdem.plots.drawers`)."""
+
 CLOSE_TIMEOUT_S = 10.0
 """How long :meth:`FigureProcess.close` waits for the child to exit before killing it."""
 
@@ -57,6 +65,7 @@ class FigureProcess:
         source = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [source, env.get("PYTHONPATH")]))
+        env.update(CHILD_ENVIRONMENT)
         self._child: subprocess.Popen[bytes] | None = subprocess.Popen(
             [sys.executable, "-m", "pfdem.plots.figure_process"],
             stdin=subprocess.PIPE,
@@ -79,20 +88,30 @@ class FigureProcess:
         except BrokenPipeError:  # the child has died: draw() reports its error output
             pass
 
-    def draw(self, run_dir: str | Path, record: RunRecord | None) -> list[Path]:
+    def draw(
+        self, run_dir: str | Path, record: RunRecord | None, drawers: int | None = None
+    ) -> list[Path]:
         """Draw the figures of the run in ``run_dir`` from ``record`` (from the folder when
         None) in the child; returns the files written. The child exits afterwards."""
-        self.start_drawing(run_dir, record)
+        self.start_drawing(run_dir, record, drawers)
         return self.finish_drawing()
 
-    def start_drawing(self, run_dir: str | Path, record: RunRecord | None) -> None:
+    def start_drawing(
+        self, run_dir: str | Path, record: RunRecord | None, drawers: int | None = None
+    ) -> None:
         """Hand the run over to the child (from a thread) and return at once; the figures
-        are on disk when :meth:`finish_drawing` returns."""
+        are on disk when :meth:`finish_drawing` returns. ``drawers``: 2 to split the figures
+        between two processes, 1 for one; None: 2 where
+        :func:`~pfdem.thread_policy.usable_cores` counts two cores now."""
         child = self._child
         if child is None:
             raise FigureProcessError("the figure process has already been used or closed")
         self._child = None
-        payload = pickle.dumps((str(run_dir), record), protocol=pickle.HIGHEST_PROTOCOL)
+        if drawers is None:
+            from pfdem.thread_policy import usable_cores
+
+            drawers = 2 if usable_cores() >= 2 else 1
+        payload = pickle.dumps((str(run_dir), record, drawers), protocol=pickle.HIGHEST_PROTOCOL)
         self._drawing = _Exchange(child, payload)
 
     def finish_drawing(self) -> list[Path]:
@@ -209,7 +228,8 @@ def main() -> int:
     the run, draw it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     import_figure_modules()
-    from pfdem.plots.run_figures import draw_finished_run, figure_module
+    from pfdem.plots.drawers import draw_in_two
+    from pfdem.plots.run_figures import figure_module
 
     _warm_up()
     scenario = sys.stdin.buffer.readline().decode().strip()
@@ -219,8 +239,8 @@ def main() -> int:
     data = sys.stdin.buffer.read()
     if not data:  # the run stopped before its end
         return 0
-    run_dir, record = pickle.loads(data)
-    written = draw_finished_run(run_dir, record)
+    run_dir, record, drawers = pickle.loads(data)
+    written = draw_in_two(run_dir, record, drawers)
     sys.stdout.write(json.dumps([str(p) for p in written]))
     gc.freeze()  # the exit frees by reference count, no collection over matplotlib's objects
     return 0

@@ -137,6 +137,13 @@ def _fields(record: RunRecord, out: Path) -> Path:
     return save(fig, out / "fields.png")
 
 
+FIGURES = ((_displacement, 0.10), (_saturation, 0.11), (_fields, 0.53))
+"""The figures in the order :func:`draw` writes them, each with its draw time [s], for
+:func:`pfdem.plots.drawers.split_by_time`: CPU time of each function's first call on the main
+job's record after the figure process's warm-up, 3 fresh processes, load 3.3 (0.10-0.11,
+0.11-0.12, 0.50-0.57 s; docs/performance.md, "Two figure drawers")."""
+
+
 def draw(record: RunRecord, out: Path) -> list[Path]:
     """Write displacement.png, saturation.png and fields.png into ``out``."""
-    return [_displacement(record, out), _saturation(record, out), _fields(record, out)]
+    return [figure(record, out) for figure, _ in FIGURES]
