@@ -148,5 +148,6 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
         "files_wait_s": meta.get("files_wait_s"),
         "figures_s": float(meta["figures_wall_time_s"]),
         "figures_drawn_by": meta.get("figures_drawn_by"),
+        "figure_drawers": meta.get("figure_drawers"),
     }
     return startup_result(walls, cpus, split, quick)

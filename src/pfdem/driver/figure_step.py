@@ -7,7 +7,8 @@ none of them when they are drawn from memory (:class:`~pfdem.io.run_data.RunReco
 goes on) or in the run's own process (drawn now, the writer thread finishing beside it), and
 :meth:`FigureStep.finish`, called once the files and ``summary.json`` are on disk, waits for
 them and records ``figures_wall_time_s`` (from the end of the stepping until the figures are
-on disk) and ``figures_drawn_by`` in ``meta.json``. A run without a record in memory (a
+on disk), ``figures_drawn_by`` and ``figure_drawers`` (1, or 2 where the figure process
+split them, :mod:`pfdem.plots.drawers`) in ``meta.json``. A run without a record in memory (a
 resumed one) is drawn from its folder in :meth:`FigureStep.finish`, after ``summary.json``.
 An error of the figures is raised by :meth:`FigureStep.finish`, after the run's results are
 written, as before the figures were started early.
@@ -74,4 +75,5 @@ class FigureStep:
         self.folder.update_meta(
             figures_wall_time_s=time.perf_counter() - self._t0,
             figures_drawn_by="child process" if self.child is not None else "run process",
+            figure_drawers=self.child.drawers if self.child is not None else 1,
         )

@@ -66,15 +66,17 @@ def single_threaded() -> bool:
         return False
 
 
-def draw_in_two(run_dir: str | Path, record: RunRecord | None, drawers: int) -> list[Path]:
+def draw_in_two(
+    run_dir: str | Path, record: RunRecord | None, drawers: int
+) -> tuple[list[Path], int]:
     """Draw the run's figures as :func:`draw_finished_run` does (same files, same order),
     split between this process and a forked one when ``drawers`` ≥ 2 and it is safe (see the
-    module)."""
+    module); returns the files and the number of drawers that drew them (1 or 2)."""
     if record is None or drawers < 2:
-        return draw_finished_run(run_dir, record)
+        return draw_finished_run(run_dir, record), 1
     figures: Sequence[Figure] | None = getattr(figure_module(record.scenario), "FIGURES", None)
     if figures is None or len(figures) < 2 or not single_threaded():
-        return draw_finished_run(run_dir, record)
+        return draw_finished_run(run_dir, record), 1
     out = Path(run_dir) / FIGURES_DIR
     out.mkdir(exist_ok=True)
     mine, theirs = split_by_time([seconds for _, seconds in figures])
@@ -107,7 +109,7 @@ def draw_in_two(run_dir: str | Path, record: RunRecord | None, drawers: int) -> 
         )
     for index, path in result["written"]:
         written[index] = Path(path)
-    return [written[index] for index in range(len(figures))]
+    return [written[index] for index in range(len(figures))], 2
 
 
 def _second_drawer(

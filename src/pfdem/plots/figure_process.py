@@ -74,6 +74,8 @@ class FigureProcess:
             env=env,
         )
         self._drawing: _Exchange | None = None
+        self.drawers = 0
+        """How many processes drew the figures (1 or 2), once :meth:`finish_drawing` returned."""
         if scenario is not None:
             self.prepare(scenario)
 
@@ -133,7 +135,9 @@ class FigureProcess:
             )
         if err.strip():
             sys.stderr.write(err.decode(errors="replace"))
-        return [Path(p) for p in json.loads(out.decode())]
+        result = json.loads(out.decode())
+        self.drawers = int(result["drawers"])
+        return [Path(p) for p in result["written"]]
 
     def close(self) -> None:
         """Stop the child without drawing (no-op after :meth:`draw`); a drawing started and
@@ -240,8 +244,8 @@ def main() -> int:
     if not data:  # the run stopped before its end
         return 0
     run_dir, record, drawers = pickle.loads(data)
-    written = draw_in_two(run_dir, record, drawers)
-    sys.stdout.write(json.dumps([str(p) for p in written]))
+    written, drawers = draw_in_two(run_dir, record, drawers)
+    sys.stdout.write(json.dumps({"written": [str(p) for p in written], "drawers": drawers}))
     gc.freeze()  # the exit frees by reference count, no collection over matplotlib's objects
     return 0
 

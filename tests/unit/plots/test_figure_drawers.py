@@ -51,8 +51,9 @@ os.fork = counted
 stop = threading.Event()
 if sys.argv[4] == "thread":
     threading.Thread(target=stop.wait).start()
-written = draw_in_two(sys.argv[2], record, int(sys.argv[3]))
+written, drawers = draw_in_two(sys.argv[2], record, int(sys.argv[3]))
 stop.set()
+assert drawers == 1 + len(forks), (drawers, forks)
 print(json.dumps([len(forks), [p.name for p in written]]))
 """
 
@@ -116,8 +117,9 @@ def test_asked_for_one_drawer_it_does_not_fork(run_dir: Path, tmp_path: Path) ->
 
 def test_the_figure_process_draws_in_two_the_files_of_one(run_dir: Path, tmp_path: Path) -> None:
     record = read_run_record(RunFolder(run_dir), None)
-    written = FigureProcess("indentation").draw(tmp_path, record, drawers=2)
-    assert [p.name for p in written] == NAMES
+    process = FigureProcess("indentation")
+    written = process.draw(tmp_path, record, drawers=2)
+    assert [p.name for p in written] == NAMES and process.drawers == 2
     assert all(p.parent == tmp_path / "figures" for p in written)
     _assert_same_files(run_dir, tmp_path)
 
