@@ -30,6 +30,7 @@ SHORT = [
     "output.progress=false",
 ]
 NAMES = ["displacement.png", "saturation.png", "fields.png"]
+LINUX_ONLY = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
 
 # the figure process's state before drawing (imports, warm-up), then draw_in_two with os.fork
 # counted; argv: run folder, output folder, drawers, "thread" to keep a second thread alive
@@ -97,6 +98,7 @@ def test_the_split_balances_the_longest_figure_against_the_rest() -> None:
     assert split_by_time([0.5]) == ([0], [])
 
 
+@LINUX_ONLY
 def test_two_drawers_write_the_bytes_of_one(run_dir: Path, tmp_path: Path) -> None:
     forks, written = _draw(run_dir, tmp_path / "two", 2)
     assert forks == 1 and written == NAMES
@@ -115,6 +117,7 @@ def test_asked_for_one_drawer_it_does_not_fork(run_dir: Path, tmp_path: Path) ->
     _assert_same_files(run_dir, tmp_path / "one")
 
 
+@LINUX_ONLY
 def test_the_figure_process_draws_in_two_the_files_of_one(run_dir: Path, tmp_path: Path) -> None:
     record = read_run_record(RunFolder(run_dir), None)
     process = FigureProcess("indentation")
@@ -124,6 +127,7 @@ def test_the_figure_process_draws_in_two_the_files_of_one(run_dir: Path, tmp_pat
     _assert_same_files(run_dir, tmp_path)
 
 
+@LINUX_ONLY
 def test_a_failing_figure_of_the_second_drawer_reaches_the_run(run_dir: Path, tmp_path) -> None:
     record = read_run_record(RunFolder(run_dir), None)
     # displacement and saturation (the second drawer's share) need the series' time_s; the
