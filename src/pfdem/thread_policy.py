@@ -9,7 +9,9 @@ costs more than it saves) and above it with the cores the *other* processes leav
 Free cores are measured, where ``/proc/stat`` exists (Linux), as ``cores - (busy - own) / Δt``
 over the last interval of at least :data:`SAMPLE_INTERVAL_S`: ``busy`` the machine's busy CPU
 time (user, nice, system, irq, softirq, steal), ``own`` this process's CPU time
-(``os.times``), so this process's own threads never count against it. The 1-minute load
+(``os.times``, with its reaped children and the live helper processes registered by
+:func:`count_as_own`, e.g. the run's figure process), so this process's own threads and
+helpers never count against it. The 1-minute load
 average cannot tell them apart: it counts this process's runnable threads too, so a process
 running two threads alone on two cores reads a load of 2 and the estimate ``cores - load + 1``
 drops it to one thread a minute later, and back when the load has decayed. That estimate is the
@@ -56,9 +58,42 @@ def _busy_cpu_seconds() -> float | None:
     return busy / os.sysconf("SC_CLK_TCK")
 
 
+_own_children: set[int] = set()
+"""Child processes whose CPU time counts as this process's own (:func:`count_as_own`)."""
+
+
+def count_as_own(pid: int) -> None:
+    """Count the CPU time of the child process ``pid`` (a helper of this run: the figure
+    process) as this process's own, so that its work (matplotlib's import while the run
+    steps) does not read as another process's load and make the run give up the second core
+    that the child itself was started for. Forgotten once the child is gone."""
+    _own_children.add(pid)
+
+
+def _child_cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of the live (or not yet reaped) process ``pid`` [s], from
+    ``/proc/<pid>/stat`` (fields 14 and 15); None when it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _own_cpu_seconds() -> float:
+    """This process's CPU time, its reaped children's (``os.times``), and that of the live
+    children registered by :func:`count_as_own` [s]. A registered child's time moves from
+    ``/proc`` to ``children_*`` when it is reaped, so the sum stays continuous."""
     times = os.times()
-    return times.user + times.system
+    own = times.user + times.system + times.children_user + times.children_system
+    for pid in list(_own_children):
+        cpu = _child_cpu_seconds(pid)
+        if cpu is None:
+            _own_children.discard(pid)
+        else:
+            own += cpu
+    return own
 
 
 class OtherProcessLoad:

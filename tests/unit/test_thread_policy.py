@@ -86,3 +86,46 @@ def test_kernel_threads_restores_the_pool(fake_machine):
     with tp.kernel_threads(10) as threads:
         assert threads == 1 == numba.get_num_threads()
     assert numba.get_num_threads() == previous
+
+
+def test_a_registered_child_counts_as_own(monkeypatch):
+    """The run's figure process importing matplotlib beside the run is the run's own work: its
+    CPU time is added to this process's, and forgotten once the child is gone."""
+    cpu = {4242: 1.5}
+    monkeypatch.setattr(tp, "_own_children", set())
+    monkeypatch.setattr(tp, "_child_cpu_seconds", lambda pid: cpu.get(pid))
+    before = tp._own_cpu_seconds()
+    tp.count_as_own(4242)
+    assert tp._own_cpu_seconds() - before == pytest.approx(1.5, abs=0.05)
+    del cpu[4242]  # the child exited and was reaped
+    tp._own_cpu_seconds()
+    assert tp._own_children == set()
+
+
+def test_child_cpu_is_read_from_proc():
+    """A real child: its /proc CPU time is read while it lives, None once it is reaped."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if not Path("/proc/self/stat").exists():
+        pytest.skip("no /proc")
+    child = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import time\nt = time.process_time()\n"
+            "while time.process_time() - t < 0.3: pass\ninput()",
+        ],
+        stdin=subprocess.PIPE,
+    )
+    try:
+        import time
+
+        deadline = time.monotonic() + 30.0
+        while (tp._child_cpu_seconds(child.pid) or 0.0) < 0.25 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert tp._child_cpu_seconds(child.pid) >= 0.25
+    finally:
+        child.communicate(b"\n")
+    assert tp._child_cpu_seconds(child.pid) is None

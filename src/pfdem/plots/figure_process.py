@@ -73,6 +73,9 @@ class FigureProcess:
             stderr=subprocess.PIPE,
             env=env,
         )
+        from pfdem.thread_policy import count_as_own
+
+        count_as_own(self._child.pid)  # its imports are this run's work, not another's load
         self._drawing: _Exchange | None = None
         self.drawers = 0
         """How many processes drew the figures (1 or 2), once :meth:`finish_drawing` returned."""
