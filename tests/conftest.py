@@ -8,6 +8,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
+PLANAR_FRONT = EXAMPLES / "planar_front.toml"
+PLANAR_FRONT_SHORT = [
+    "run.end_time_s=172800",
+    "planar_front.length_cells=48",
+    "output.snapshot_interval_s=43200",
+    "output.vtk=false",
+    "output.progress=false",
+]
+"""A 2-day planar front on 48 cells with 4 snapshots: the quick run of the driver, figure and
+run-process tests."""
 
 
 @pytest.fixture

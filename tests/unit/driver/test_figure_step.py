@@ -11,17 +11,11 @@ import pytest
 import pfdem
 import pfdem.driver.runner as runner
 import pfdem.plots.run_figures as run_figures
+from conftest import PLANAR_FRONT, PLANAR_FRONT_SHORT
 from pfdem.driver.simulation import Simulation
 from pfdem.plots.figure_process import FigureProcess
 
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "planar_front.toml"
-SHORT = [
-    "run.end_time_s=172800",
-    "planar_front.length_cells=48",
-    "output.snapshot_interval_s=43200",
-    "output.vtk=false",
-    "output.progress=false",
-]
+EXAMPLE, SHORT = PLANAR_FRONT, PLANAR_FRONT_SHORT
 
 
 def _watch_the_last_files(monkeypatch, events: list[str], out: Path) -> None:

@@ -9,21 +9,14 @@ import gc
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 import pfdem
+from conftest import PLANAR_FRONT, PLANAR_FRONT_SHORT
 from pfdem.driver.simulation import Simulation
 
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "planar_front.toml"
-SHORT = [
-    "run.end_time_s=172800",
-    "planar_front.length_cells=48",
-    "output.snapshot_interval_s=43200",
-    "output.vtk=false",
-    "output.progress=false",
-]
+EXAMPLE, SHORT = PLANAR_FRONT, PLANAR_FRONT_SHORT
 
 
 def test_main_called_from_python_leaves_nothing_frozen(tmp_path):

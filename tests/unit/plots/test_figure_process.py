@@ -7,23 +7,16 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 import pfdem
 import pfdem.driver.runner as runner
 import pfdem.plots.run_figures as run_figures
+from conftest import PLANAR_FRONT, PLANAR_FRONT_SHORT
 from pfdem.plots.figure_process import FigureProcess, FigureProcessError
 
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "planar_front.toml"
-SHORT = [
-    "run.end_time_s=172800",
-    "planar_front.length_cells=48",
-    "output.snapshot_interval_s=43200",
-    "output.vtk=false",
-    "output.progress=false",
-]
+EXAMPLE, SHORT = PLANAR_FRONT, PLANAR_FRONT_SHORT
 
 
 def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_path, monkeypatch):
