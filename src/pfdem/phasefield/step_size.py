@@ -120,10 +120,16 @@ class StepSizeRules:
         never makes a step shorter than the explicit scheme's, so explicit runs are
         unchanged by it and an implicit run never takes more steps than an explicit one.
         """
-        dt = self._accuracy_dt() if self._helmholtz is not None else self._ladder_dt()
+        # max |e_d| is a pass over the grid: once per call, for the rule and the bound
+        if self._helmholtz is not None:
+            reaction_tilt = self._max_abs_tilt()
+            tilt_max = reaction_tilt if self.eta.size else 0.0
+            dt = self._accuracy_dt(reaction_tilt)
+        else:
+            tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
+            dt = self._ladder_dt(tilt_max)
         if bound is None or dt <= bound:
             return dt
-        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
         within = max(bound, self._explicit_limit(tilt_max, self._exchange_rate()))
         if dt <= within:
             return dt
@@ -140,8 +146,9 @@ class StepSizeRules:
             / (self._rho * p.kappa + 2.0 * p.barrier_height + 6.0 * tilt_max + exchange)
         )
 
-    def _ladder_dt(self) -> float:
-        tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
+    def _ladder_dt(self, tilt_max: float) -> float:
+        """Largest rung ``dt_ref 2^(-k/2)`` within the explicit limit at ``tilt_max`` and the
+        accuracy target."""
         limit = self._explicit_limit(tilt_max, self.chemical_stiffness)
         if self.last_max_rate > 0.0:
             limit = min(limit, self.max_eta_change / self.last_max_rate)
@@ -150,14 +157,14 @@ class StepSizeRules:
         rungs = math.ceil(math.log(self.dt_ref / limit, LADDER_RATIO) - 1e-12)
         return self.dt_ref * LADDER_RATIO**-rungs
 
-    def _accuracy_dt(self) -> float:
+    def _accuracy_dt(self, tilt_max: float) -> float:
+        """``"imex_rk2"``: largest rung within the accuracy target and the explicit reaction's
+        limit at ``tilt_max``, at most ``dt_max``."""
         rate = self.last_max_rate
         if rate <= 0.0 and self.eta.size:
             rate = float(np.max(np.abs(self.allen_cahn_rate(self.tilt()))))
         p = self.params
-        reaction_limit = (
-            self.stability_safety * 2.0 / (2.0 * p.barrier_height + 6.0 * self._max_abs_tilt())
-        )
+        reaction_limit = self.stability_safety * 2.0 / (2.0 * p.barrier_height + 6.0 * tilt_max)
         limit = reaction_limit if rate <= 0.0 else min(self.max_eta_change / rate, reaction_limit)
         rungs = math.floor(math.log(limit / self.dt_ref, LADDER_RATIO))
         dt = self.dt_ref * LADDER_RATIO**rungs
