@@ -248,8 +248,8 @@ def rcm_envelope(
     matrix: sp.spmatrix,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], int]:
     """Reverse Cuthill-McKee order of a symmetric ``matrix``, the first column of each row in
-    that order and Σ_i (i - f_i)²: what :func:`envelope_of` and :func:`envelope_work` give,
-    without building the permuted matrix (0.2 against 0.9 ms on Table 2's system)."""
+    that order and Σ_i (i - f_i)², read from the unpermuted matrix (0.2 ms on Table 2's
+    system, against 0.9 ms to build the permuted matrix and read it)."""
     csr = sp.csr_matrix(matrix)
     order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
     first = _first_columns(csr.indptr, csr.indices, _inverse(order))
@@ -266,26 +266,6 @@ def _work(first: NDArray[np.int64]) -> int:
     """Σ_i (i - f_i)², the envelope's factorisation work (twice the multiply-adds)."""
     width = np.arange(first.size) - first
     return int(np.sum(width.astype(np.float64) ** 2))
-
-
-def envelope_of(matrix: sp.csr_matrix) -> tuple[NDArray[np.int64], sp.csr_matrix]:
-    """Reverse Cuthill-McKee order of a symmetric ``matrix`` and the matrix in that order."""
-    csr = sp.csr_matrix(matrix)
-    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
-    position = np.empty_like(order)
-    position[order] = np.arange(order.size)
-    coo = csr.tocoo()
-    permuted = sp.csr_matrix((coo.data, (position[coo.row], position[coo.col])), shape=csr.shape)
-    return order, permuted
-
-
-def envelope_work(permuted: sp.csr_matrix) -> tuple[NDArray[np.int64], int]:
-    """First column of each row of the (permuted) lower triangle, and Σ_i (i - f_i)²."""
-    n = permuted.shape[0]
-    rows = np.repeat(np.arange(n), np.diff(permuted.indptr))
-    first = np.arange(n, dtype=np.int64)
-    np.minimum.at(first, rows, permuted.indices.astype(np.int64))
-    return first, _work(first)
 
 
 class EnvelopeCholesky:

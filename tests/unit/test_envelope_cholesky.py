@@ -6,18 +6,38 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from pfdem.diffusion import DirectLUSolver, make_diffusion_solver
 from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     NotPositiveDefiniteError,
     _factor,
-    envelope_of,
-    envelope_work,
     rcm_envelope,
 )
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
+
+
+def envelope_of(matrix: sp.csr_matrix) -> tuple[np.ndarray, sp.csr_matrix]:
+    """Reference: RCM order of ``matrix`` and the matrix permuted into it (a built copy)."""
+    csr = sp.csr_matrix(matrix)
+    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    coo = csr.tocoo()
+    permuted = sp.csr_matrix((coo.data, (position[coo.row], position[coo.col])), shape=csr.shape)
+    return order, permuted
+
+
+def envelope_work(permuted: sp.csr_matrix) -> tuple[np.ndarray, int]:
+    """Reference: first column of each row of the permuted matrix, and Σ_i (i - f_i)²."""
+    n = permuted.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(permuted.indptr))
+    first = np.arange(n, dtype=np.int64)
+    np.minimum.at(first, rows, permuted.indices.astype(np.int64))
+    width = (np.arange(n) - first).astype(np.float64)
+    return first, int(np.sum(width**2))
 
 
 def _system(grid: Grid, dt: float = 3.0) -> sp.csr_matrix:
