@@ -82,17 +82,11 @@ def _run_main(args: argparse.Namespace) -> int:
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    if _own_process:
-        # The run's imports (numba, scipy) make ~10^5 objects that live to the end: the
-        # cyclic collector's passes over them while importing free nothing (three full
-        # passes, ~0.2 s of the main job), so it is off for the imports and they are frozen
-        # out of it for good (this process ends with the command).
-        gc.disable()
-        try:
+    if _own_process:  # this process ends with the command: its imports frozen for good
+        from pfdem.frozen_imports import imports_frozen
+
+        with imports_frozen():
             import pfdem.driver.runner  # noqa: F401
-        finally:
-            gc.freeze()
-            gc.enable()
     from pfdem.api import resume, run
 
     progress = False if args.no_progress else None

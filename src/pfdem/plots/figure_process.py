@@ -206,17 +206,12 @@ class _Exchange:
 
 
 def import_figure_modules() -> None:
-    """Import matplotlib and the drawing code, the cyclic garbage collector off meanwhile
-    and the new objects then frozen out of it (they live to the end; its passes over them
-    while importing freed nothing)."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    """Import matplotlib and the drawing code out of the cyclic garbage collector (they live
+    to the end; :func:`pfdem.frozen_imports.imports_frozen`)."""
+    from pfdem.frozen_imports import imports_frozen
+
+    with imports_frozen():
         import pfdem.plots.run_figures  # noqa: F401
-    finally:
-        gc.freeze()
-        if enabled:
-            gc.enable()
 
 
 def _warm_up() -> None:
