@@ -1,6 +1,7 @@
 """Solute diffusivity maps κ_c(x) built from phase fields and masks (paper §3.2, REFERENCE §3).
 
-Every function is pure: arrays in, a new array out, in whatever unit the caller gives the two
+Every function but :func:`install_map` and :func:`install_exchange_targets` (which give a
+model its map) is pure: arrays in, a new array out, in whatever unit the caller gives the two
 diffusivities (m²/s or internal). The inputs are the same for one grain on a plate and for a
 packing of several grains:
 
