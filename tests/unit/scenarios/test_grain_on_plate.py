@@ -163,6 +163,12 @@ def test_upward_move_keeps_the_grain_phase_at_the_plate_bottom(examples_dir, nam
     if kept:
         np.testing.assert_allclose(bottom, 0.09, rtol=1e-6)
         assert np.all(model.diffusivity[below, :4] > 0.0)  # the kept rows stay diffusive
+        # and no cell is cut off: each is diffusive or exchanges through a diffusive target
+        linked = (model.diffusivity > 0.0).ravel()
+        if model.redirect is not None:
+            assert np.all(linked[model.redirect.target])
+            linked[model.redirect.dead] = True
+        assert np.all(linked)
         assert scenario.displaced_fraction == 0.0
     else:  # the reference code's zero fill, kept for the authors' and legacy variants
         assert np.all(bottom == 0.0)
