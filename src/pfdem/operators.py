@@ -20,6 +20,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from pfdem.grid import Grid
+from pfdem.jit_variants import parallel_and_serial
 from pfdem.thread_policy import PARALLEL_MIN_CELLS, kernel_threads, parallel_threads
 
 __all__ = [
@@ -101,10 +102,8 @@ def _laplacian_3d_py(
                 out[i, j, k] = acc
 
 
-_laplacian_2d = numba.njit(parallel=True, cache=True)(_laplacian_2d_py)
-_laplacian_2d_serial = numba.njit(cache=True)(_laplacian_2d_py)
-_laplacian_3d = numba.njit(parallel=True, cache=True)(_laplacian_3d_py)
-_laplacian_3d_serial = numba.njit(cache=True)(_laplacian_3d_py)
+_laplacian_2d, _laplacian_2d_serial = parallel_and_serial(_laplacian_2d_py)
+_laplacian_3d, _laplacian_3d_serial = parallel_and_serial(_laplacian_3d_py)
 
 
 class Laplacian:

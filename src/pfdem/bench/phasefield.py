@@ -27,7 +27,8 @@ from pfdem.operators import parallel_threads
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters
 
 AC_FLOOR_TARGET = 3.0
-"""Fused step time / memory-traffic floor allowed (issue 11 measured 1.2-1.4 × for the rate)."""
+"""Fused step time / its floor allowed, the floor being the larger of the memory-traffic and
+the arithmetic floor (issue 11 measured 1.2-1.4 × the memory floor for the rate)."""
 
 AMG_SPEEDUP_TARGET = 2.0
 """The AMG step must be at least this much faster than the previous AMG step (RS, cold start,
@@ -127,25 +128,43 @@ def _policy_over_one_thread(model: PhaseFieldModel, pairs: int = 7) -> tuple[flo
 
 
 def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
-    """ms per fused 2D step (2 phases, coupled tilt, n²) against the memory-traffic floor,
-    and the thread policy (:func:`pfdem.operators.parallel_threads`) against one thread.
+    """ms per fused 2D step (2 phases, coupled tilt, n²) against its floor, and the thread
+    policy (:func:`pfdem.operators.parallel_threads`) against one thread.
 
-    The floor counts the bytes the step must move at least: read η (2 phases), c and a_s,
-    write η¹ (2) and c¹ (no diffusive cell: the kernel writes c + Δs), i.e. 7 arrays of n²
-    doubles, at the copy bandwidth measured on an array of that same total size (so a grid
-    that sits in cache gets the cache's bandwidth, not main memory's). The step time is the
-    best of single steps (the policy's threads); ``in_cache_ms_scaled`` is the same step on a
-    128² grid (fits in L2) per phase-cell, times the cells: the cost without main memory (an
-    upper bound: the small step's fixed Python overhead, tens of µs, is scaled with it).
-    The arithmetic floor is the step's floating-point operations (:data:`FLOPS_PER_PHASE_CELL`,
-    :data:`FLOPS_PER_CELL`) at one core's measured multiply-add rate
-    (:func:`pfdem.bench.timing.flop_rate_per_s`). The thread policy is timed against one
-    thread in alternated blocks of steps (:func:`_policy_over_one_thread`, median ratio).
+    The floor is the larger of two lower bounds measured in the same run (a roofline):
+
+    - memory traffic: the bytes the step must move at least: read η (2 phases), c and a_s,
+      write η¹ (2) and c¹ (no diffusive cell: the kernel writes c + Δs), i.e. 7 arrays of n²
+      doubles, at the copy bandwidth measured on an array of that same total size (so a grid
+      that sits in cache gets the cache's bandwidth, not main memory's);
+    - arithmetic: the step's floating-point operations (:data:`FLOPS_PER_PHASE_CELL`,
+      :data:`FLOPS_PER_CELL`) at the multiply-add rate of all the cores the policy may give
+      a step (numba's pool, at most the core count), measured with that many threads at
+      once just before and just after the timed steps, the better of the two
+      (:func:`pfdem.bench.timing.flop_rate_per_s`): a core that gives less at the time
+      (another process's load, a host's slower vCPU) lowers this rate and raises the floor
+      with it, as it slows the step.
+
+    At 512² the step moves 14.7 MB and does 14.9 Mflop: at the same-size copy rate (~65 GB/s,
+    the arrays sit in the 32 MiB L3) that is 0.22 ms, at one core's ~18 Gflop/s 0.82 ms, so
+    the step is compute-bound and a memory-only floor would ask of it what no kernel of its
+    flops can do (its one-thread time, 1.3-1.6 ms, is 1.6-1.9 × the arithmetic floor and
+    5-7 × the memory floor). The step time is the best of single steps (the policy's
+    threads); ``in_cache_ms_scaled`` is the same step on a 128² grid (fits in L2) per
+    phase-cell, times the cells: the cost without main memory (an upper bound: the small
+    step's fixed Python overhead, tens of µs, is scaled with it).
+    ``ratio_to_memory_floor`` is kept beside the verdict. The thread policy is timed against
+    one thread in alternated blocks of steps (:func:`_policy_over_one_thread`, median ratio).
     """
     n, phases = (256, 2) if quick else (512, 2)
     model = _coupled_model(n, phases)
     load_before = os.getloadavg()
+    threads = parallel_threads(n * n)  # the policy's choice now (it may change step by step)
+    # the floor's cores: all that the policy may give a step, at the rate they give now
+    cores = max(1, min(int(numba.config.NUMBA_NUM_THREADS), os.cpu_count() or 1))
+    rate_before = flop_rate_per_s(threads=cores)
     t = _fused_step_seconds(model, repeat=15)
+    rate_after = flop_rate_per_s(threads=cores)
     threads_over_single, pair_ratios = _policy_over_one_thread(model, pairs=3 if quick else 7)
     small = _coupled_model(128, phases)
     previous = numba.get_num_threads()
@@ -157,27 +176,42 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
         numba.set_num_threads(previous)
     moved = (2 * phases + 3) * n * n * 8
     bandwidth = copy_bandwidth_bytes_per_s(moved // 2)
-    floor = moved / bandwidth
-    ratio = t / floor
+    memory_floor = moved / bandwidth
     flops = (FLOPS_PER_PHASE_CELL * phases + FLOPS_PER_CELL) * n * n
     flop_rate = flop_rate_per_s()
+    # the better of the rates measured just before and after the timed steps: the floor the
+    # step is held to is never lowered by a core taken away while the rate was measured
+    flop_rate_threads = max(rate_before, rate_after)
+    arithmetic_floor = flops / flop_rate_threads
+    floor = max(memory_floor, arithmetic_floor)
+    ratio = t / floor
     return {
         "grid": f"{n}x{n}, {phases} phases, coupled tilt",
         "value": 1e3 * t,
         "unit": "ms per step",
         "baseline": 1e3 * floor,
-        "baseline_is": "memory-traffic floor (7 arrays of n² doubles at the same-size copy rate)",
+        "baseline_is": (
+            "roofline floor: max(memory traffic, 7 arrays of n² doubles at the same-size copy "
+            "rate; arithmetic, the step's flops at the measured rate of the threads used)"
+        ),
+        "floor_bound_by": "arithmetic" if arithmetic_floor > memory_floor else "memory",
         "ratio": ratio,
         "target": AC_FLOOR_TARGET,
         "passed": bool(ratio <= AC_FLOOR_TARGET and threads_over_single <= THREADS_TARGET),
+        "memory_floor_ms": 1e3 * memory_floor,
+        "ratio_to_memory_floor": t / memory_floor,
+        "arithmetic_floor_ms": 1e3 * arithmetic_floor,
         "copy_bandwidth_GB_per_s": bandwidth / 1e9,
         "one_thread_ms": 1e3 * single,
         "in_cache_ms_scaled": 1e3 * in_cache,
         "ns_per_phase_cell_one_thread": 1e9 * single / (phases * n * n),
         "flops_per_step": flops,
         "flop_rate_GFLOP_per_s_one_core": flop_rate / 1e9,
+        "floor_cores": cores,
+        "flop_rate_GFLOP_per_s_floor_cores": flop_rate_threads / 1e9,
         "arithmetic_floor_ms_one_core": 1e3 * flops / flop_rate,
-        "threads_chosen": parallel_threads(n * n),
+        "one_thread_over_arithmetic_floor_one_core": single * flop_rate / flops,
+        "threads_chosen": threads,
         "policy_over_one_thread": threads_over_single,
         "policy_over_one_thread_pairs": pair_ratios,
         "policy_over_one_thread_target": THREADS_TARGET,

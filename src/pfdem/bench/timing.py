@@ -57,16 +57,40 @@ POLYNOMIAL_FLOPS = 17
 8 adds of Horner's rule, 1 add into the output)."""
 
 
-def flop_rate_per_s(elements: int = 2048, sweeps: int = 2000) -> float:
-    """One core's rate of dependent multiply-add work on data in L1 cache [flop/s].
+def _polynomial_threads_py(x: np.ndarray, out: np.ndarray, sweeps: int) -> None:
+    """:func:`_polynomial_py` on each row of ``x`` in its own thread (rows of L1 size)."""
+    for row in numba.prange(x.shape[0]):
+        _polynomial(x[row], out[row], sweeps)
 
-    A degree-8 polynomial by Horner's rule per element of a 16 KiB array (the loop
+
+_polynomial_threads = numba.njit(cache=True, parallel=True)(_polynomial_threads_py)
+
+
+def flop_rate_per_s(elements: int = 2048, sweeps: int = 2000, threads: int = 1) -> float:
+    """The rate of dependent multiply-add work on data in L1 cache of ``threads`` cores
+    [flop/s].
+
+    A degree-8 polynomial by Horner's rule per element of a 16 KiB array per thread (the loop
     vectorises across elements, separate multiplies and adds as in the Allen-Cahn kernels:
     no fast-math contraction), best of 5: the arithmetic ceiling a compute-bound kernel of
-    this code meets, against which a kernel's flops per cell are compared.
+    this code meets, against which a kernel's flops per cell are compared. With
+    ``threads`` > 1 the threads run the same loop on their own arrays at once (numba's
+    ``prange``, ``threads`` of numba's threads), so a core that gives less than the first
+    (another process's load, a host's slower second vCPU) lowers the rate measured.
     """
-    x = np.linspace(0.1, 0.9, elements)
-    out = np.zeros(elements)
-    _polynomial(x, out, 1)
-    t = best_time(lambda: _polynomial(x, out, sweeps), repeat=5)
-    return POLYNOMIAL_FLOPS * elements * sweeps / t
+    if threads <= 1:
+        x = np.linspace(0.1, 0.9, elements)
+        out = np.zeros(elements)
+        _polynomial(x, out, 1)
+        t = best_time(lambda: _polynomial(x, out, sweeps), repeat=5)
+        return POLYNOMIAL_FLOPS * elements * sweeps / t
+    xs = np.tile(np.linspace(0.1, 0.9, elements), (threads, 1))
+    outs = np.zeros_like(xs)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        _polynomial_threads(xs, outs, 1)
+        t = best_time(lambda: _polynomial_threads(xs, outs, sweeps), repeat=5)
+    finally:
+        numba.set_num_threads(previous)
+    return POLYNOMIAL_FLOPS * xs.size * sweeps / t

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from pfdem.jit_variants import parallel_and_serial
 from pfdem.operators import laplacian_at_2d
 
 
@@ -37,8 +38,7 @@ def allen_cahn_rate_py(
         flat_out[n] = kappa * flat_lap[n] - well - flat_tilt[n] * 6.0 * e * one_minus
 
 
-allen_cahn_rate = numba.njit(parallel=True, cache=True)(allen_cahn_rate_py)
-allen_cahn_rate_serial = numba.njit(cache=True)(allen_cahn_rate_py)
+allen_cahn_rate, allen_cahn_rate_serial = parallel_and_serial(allen_cahn_rate_py)
 
 
 def allen_cahn_rate_2d_py(
@@ -63,8 +63,7 @@ def allen_cahn_rate_2d_py(
             out[i, j] = kappa * lap - well - tilt[i, j] * 6.0 * e * one_minus
 
 
-allen_cahn_rate_2d = numba.njit(parallel=True, cache=True)(allen_cahn_rate_2d_py)
-allen_cahn_rate_2d_serial = numba.njit(cache=True)(allen_cahn_rate_2d_py)
+allen_cahn_rate_2d, allen_cahn_rate_2d_serial = parallel_and_serial(allen_cahn_rate_2d_py)
 
 
 ABS_BITS = 0x7FFFFFFFFFFFFFFF
@@ -334,12 +333,10 @@ def finish_exchange_py(
     return largest.max() / dt if n_cells else 0.0
 
 
-finish_exchange = numba.njit(parallel=True, cache=True)(finish_exchange_py)
-finish_exchange_serial = numba.njit(cache=True)(finish_exchange_py)
+finish_exchange, finish_exchange_serial = parallel_and_serial(finish_exchange_py)
 
 
-fused_step_2d = numba.njit(parallel=True, cache=True)(fused_step_2d_py)
-fused_step_2d_serial = numba.njit(cache=True)(fused_step_2d_py)
+fused_step_2d, fused_step_2d_serial = parallel_and_serial(fused_step_2d_py)
 
 
 @numba.njit(cache=True)

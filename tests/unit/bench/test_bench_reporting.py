@@ -43,6 +43,11 @@ def test_allen_cahn_benchmark_reports_its_floor():
     for key in ("value", "baseline", "ratio", "target", "passed"):
         assert key in result
     assert result["ratio"] == pytest.approx(result["value"] / result["baseline"])
+    # the floor is the larger of the memory-traffic and the arithmetic bound (a roofline)
+    memory, arithmetic = result["memory_floor_ms"], result["arithmetic_floor_ms"]
+    assert result["baseline"] == max(memory, arithmetic)
+    assert result["floor_bound_by"] == ("arithmetic" if arithmetic > memory else "memory")
+    assert result["ratio_to_memory_floor"] == pytest.approx(result["value"] / memory)
 
 
 def test_packing_map_is_grain_dominated_with_a_connected_pore():
