@@ -25,6 +25,14 @@ One more run, under ``python -X importtime``, gives the split, printed beside th
 - figures: ``figures_wall_time_s`` of ``meta.json`` (from the end of the stepping until the
   figures are on disk: handing the record over, drawing and saving).
 
+The libraries' floor, measured in the same run (:func:`library_floor_s`, best of
+:data:`REPEATS`): a fresh interpreter that imports numpy, numba and the scipy modules the run
+uses and calls one cached numba kernel (numba's first call loads its typing and lowering
+registries and imports scipy.linalg for BLAS: ~0.2 s each on this machine). No run of this
+code can start its physics earlier; ``above_library_floor_s`` is the command's time beyond
+it (pfdem's own imports, the physics, the figures), compared with the issue-era command's
+(:data:`ISSUE_COMMAND_S` less the same floor) in ``above_floor_speedup_vs_issue_era``.
+
 Before this benchmark measured the command, it passed on (imports + figures)/physics
 ≤ 1.25, a ratio that grows when the physics gets faster; ``imports_over_physics`` and
 ``figures_over_physics`` are still reported.
@@ -33,6 +41,7 @@ Before this benchmark measured the command, it passed on (imports + figures)/phy
 from __future__ import annotations
 
 import json
+import os
 import re
 import resource
 import subprocess
@@ -81,6 +90,41 @@ def _command(quick: bool, out: Path, importtime: bool = False) -> list[str]:
     ]
 
 
+_FLOOR_KERNEL = """
+import numba
+
+
+@numba.njit(cache=True)
+def total(values):
+    s = 0.0
+    for v in values:
+        s += v
+    return s
+"""
+
+_FLOOR_SCRIPT = (
+    "import numpy, numba, scipy.sparse, scipy.sparse.csgraph, scipy.sparse.linalg, "
+    "floor_kernel; floor_kernel.total(numpy.ones(4))"
+)
+
+
+def library_floor_s(repeats: int = REPEATS) -> float:
+    """Best wall time of a fresh interpreter that imports numpy, numba and the run's scipy
+    modules and calls one numba kernel from its cache (compiled by a first, untimed call):
+    the libraries' start-up, which every run pays before its first step [s]."""
+    with tempfile.TemporaryDirectory() as tmp:
+        Path(tmp, "floor_kernel.py").write_text(_FLOOR_KERNEL)
+        command = [sys.executable, "-c", _FLOOR_SCRIPT]
+        env = {**os.environ, "PYTHONPATH": tmp, "NUMBA_CACHE_DIR": str(Path(tmp, "cache"))}
+        subprocess.run(command, env=env, check=True, capture_output=True)  # compiles
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run(command, env=env, check=True, capture_output=True)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def _timed(command: list[str]) -> tuple[float, float, str]:
     """Wall and CPU time (user + system of the command and its figure process) of one run,
     and its error output."""
@@ -97,11 +141,16 @@ def _timed(command: list[str]) -> tuple[float, float, str]:
 
 
 def startup_result(
-    walls: list[float], cpus: list[float], split: dict[str, Any], quick: bool
+    walls: list[float],
+    cpus: list[float],
+    split: dict[str, Any],
+    quick: bool,
+    library_floor: float,
 ) -> dict[str, Any]:
-    """The benchmark's result from the timed runs' wall and CPU times and the split of the
-    profiled run (``imports_s``, ``physics_s``, ``figures_s``, ...): passed when the best
-    wall time is within :data:`COMMAND_BUDGET_S` (no verdict in quick mode)."""
+    """The benchmark's result from the timed runs' wall and CPU times, the split of the
+    profiled run (``imports_s``, ``physics_s``, ``figures_s``, ...) and the libraries' floor
+    (:func:`library_floor_s`): passed when the best wall time is within
+    :data:`COMMAND_BUDGET_S` (no verdict in quick mode)."""
     best = min(walls)
     physics = float(split["physics_s"])
     return {
@@ -120,6 +169,14 @@ def startup_result(
         "command_cpu_s": cpus,
         "command_cpu_is": "user + system of the command and its figure process",
         "speedup_vs_issue_era": ISSUE_COMMAND_S / best,
+        "library_floor_s": library_floor,
+        "library_floor_is": (
+            "fresh python: import numpy, numba, scipy.sparse(.csgraph, .linalg), one cached "
+            "numba kernel called (best of the same count)"
+        ),
+        "above_library_floor_s": best - library_floor,
+        "above_floor_speedup_vs_issue_era": (ISSUE_COMMAND_S - library_floor)
+        / (best - library_floor),
         **split,
         "imports_over_physics": float(split["imports_s"]) / physics,
         "figures_over_physics": float(split["figures_s"]) / physics,
@@ -140,6 +197,7 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
             walls.append(wall)
             cpus.append(cpu)
         _, _, report = _timed(_command(quick, out, importtime=True))
+        floor = library_floor_s(1 if quick else REPEATS)
         summary = json.loads((out / "summary.json").read_text())
         meta = json.loads((out / "meta.json").read_text())
     split = {
@@ -150,4 +208,4 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
         "figures_drawn_by": meta.get("figures_drawn_by"),
         "figure_drawers": meta.get("figure_drawers"),
     }
-    return startup_result(walls, cpus, split, quick)
+    return startup_result(walls, cpus, split, quick, floor)

@@ -50,12 +50,27 @@ def _split(imports: float, physics: float, figures: float) -> dict[str, object]:
 
 def test_the_verdict_is_the_best_command_wall_time_against_the_issue_budget() -> None:
     # imports and figures twice the physics, yet within budget: time to solution is met
-    fast = startup_result([1.5, 1.3, 1.4], [2.0, 2.0, 2.0], _split(0.4, 0.2, 0.4), quick=False)
+    fast = startup_result(
+        [1.5, 1.3, 1.4], [2.0, 2.0, 2.0], _split(0.4, 0.2, 0.4), quick=False, library_floor=0.8
+    )
     assert fast["passed"] is True and fast["value"] == 1.3
     assert fast["baseline"] == COMMAND_BUDGET_S == 4.0 / 3.0
     assert abs(fast["speedup_vs_issue_era"] - 4.0 / 1.3) < 1e-12
     assert fast["imports_over_physics"] == 2.0
+    # the time above the libraries' floor, against the issue-era command's above the same
+    assert abs(fast["above_library_floor_s"] - 0.5) < 1e-12
+    assert abs(fast["above_floor_speedup_vs_issue_era"] - (4.0 - 0.8) / 0.5) < 1e-12
     # small imports and figures next to a long physics: still the whole command that counts
-    slow = startup_result([2.5, 2.4, 2.6], [3.0, 3.0, 3.0], _split(0.1, 2.0, 0.1), quick=False)
+    slow = startup_result(
+        [2.5, 2.4, 2.6], [3.0, 3.0, 3.0], _split(0.1, 2.0, 0.1), quick=False, library_floor=0.8
+    )
     assert slow["passed"] is False and slow["ratio"] == 2.4 / COMMAND_BUDGET_S
-    assert startup_result([2.5], [3.0], _split(0.1, 2.0, 0.1), quick=True)["passed"] is None
+    quick = startup_result([2.5], [3.0], _split(0.1, 2.0, 0.1), quick=True, library_floor=0.8)
+    assert quick["passed"] is None
+
+
+def test_the_library_floor_is_a_fresh_interpreter_with_a_cached_kernel() -> None:
+    from pfdem.bench.startup import library_floor_s
+
+    floor = library_floor_s(repeats=1)
+    assert 0.05 < floor < 60.0  # an interpreter started, imported numba and ran a kernel
