@@ -26,6 +26,10 @@ one ratio; after ``MIN_PAIRS`` pairs the comparison stops when the last three ra
 within ``SPREAD_TARGET`` of their median ((max - min)/median), else at ``MAX_PAIRS`` or once
 ``TIME_BUDGET_S`` has been spent; the median ratio and that spread are reported, with
 ``stable`` telling which rule stopped it. A peer that is not installed is ``skipped``.
+
+Each comparison also gives pfdem's step against its floor, measured in the same run and
+without any peer (``pfdem_floor``: :mod:`pfdem.bench.floors` for BM7's explicit run and the
+coupled problem, :func:`stiff_floor` for the stiff diffusion).
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from pfdem.bench.floors import bm7_floor, coupled_floor
 
 PEERS = {"fipy": "fipy", "py-pde": "pde"}
 """Peer name → the module it is imported as."""
@@ -128,6 +134,7 @@ def bm7_comparison(quick: bool = False) -> dict[str, Any]:
     resolutions = [16, 24, 32] if quick else [64, 96, 128]
     end_time = 0.5 if quick else 8.0
     out: dict[str, Any] = {"resolutions": resolutions, "end_time": end_time}
+    out["pfdem_floor"] = {str(nx): bm7_floor(nx, end_time) for nx in resolutions}
     for name, runner in (("py-pde", pm.bm7_pypde), ("fipy", pm.bm7_fipy)):
         module = import_peer(name)
         if module is None:
@@ -356,6 +363,7 @@ def coupled_comparison(quick: bool = False) -> dict[str, Any]:
         "dt": problem.dt,
         "pfdem_front_rate": rate,
         "pfdem_rate_vs_half_step": abs(rate - fine) / abs(fine),
+        "pfdem_floor": coupled_floor(problem),
     }
     fipy = import_peer("fipy")
     if fipy is None:

@@ -19,7 +19,8 @@ import numba
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from pfdem.bench.timing import best_time, copy_bandwidth_bytes_per_s, flop_rate_per_s
+from pfdem.bench.floors import roofline
+from pfdem.bench.timing import best_time, flop_rate_per_s
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
 from pfdem.grid import Grid
@@ -175,15 +176,13 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
     finally:
         numba.set_num_threads(previous)
     moved = (2 * phases + 3) * n * n * 8
-    bandwidth = copy_bandwidth_bytes_per_s(moved // 2)
-    memory_floor = moved / bandwidth
     flops = (FLOPS_PER_PHASE_CELL * phases + FLOPS_PER_CELL) * n * n
     flop_rate = flop_rate_per_s()
     # the better of the rates measured just before and after the timed steps: the floor the
     # step is held to is never lowered by a core taken away while the rate was measured
-    flop_rate_threads = max(rate_before, rate_after)
-    arithmetic_floor = flops / flop_rate_threads
-    floor = max(memory_floor, arithmetic_floor)
+    floors = roofline(moved, flops, flop_rate=max(rate_before, rate_after))
+    floor, memory_floor = floors["floor_step_s"], floors["memory_floor_s"]
+    arithmetic_floor = floors["arithmetic_floor_s"]
     ratio = t / floor
     return {
         "grid": f"{n}x{n}, {phases} phases, coupled tilt",
@@ -194,21 +193,21 @@ def allen_cahn_benchmark(quick: bool = False) -> dict[str, Any]:
             "roofline floor: max(memory traffic, 7 arrays of n² doubles at the same-size copy "
             "rate; arithmetic, the step's flops at the measured rate of the threads used)"
         ),
-        "floor_bound_by": "arithmetic" if arithmetic_floor > memory_floor else "memory",
+        "floor_bound_by": floors["bound_by"],
         "ratio": ratio,
         "target": AC_FLOOR_TARGET,
         "passed": bool(ratio <= AC_FLOOR_TARGET and threads_over_single <= THREADS_TARGET),
         "memory_floor_ms": 1e3 * memory_floor,
         "ratio_to_memory_floor": t / memory_floor,
         "arithmetic_floor_ms": 1e3 * arithmetic_floor,
-        "copy_bandwidth_GB_per_s": bandwidth / 1e9,
+        "copy_bandwidth_GB_per_s": floors["copy_bandwidth_GB_per_s"],
         "one_thread_ms": 1e3 * single,
         "in_cache_ms_scaled": 1e3 * in_cache,
         "ns_per_phase_cell_one_thread": 1e9 * single / (phases * n * n),
         "flops_per_step": flops,
         "flop_rate_GFLOP_per_s_one_core": flop_rate / 1e9,
         "floor_cores": cores,
-        "flop_rate_GFLOP_per_s_floor_cores": flop_rate_threads / 1e9,
+        "flop_rate_GFLOP_per_s_floor_cores": floors["flop_rate_GFLOP_per_s"],
         "arithmetic_floor_ms_one_core": 1e3 * flops / flop_rate,
         "one_thread_over_arithmetic_floor_one_core": single * flop_rate / flops,
         "threads_chosen": threads,

@@ -20,19 +20,35 @@ def best_time(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> flo
     return best
 
 
+@numba.njit(cache=True)
+def _copies(src: np.ndarray, dst: np.ndarray, number: int) -> float:
+    """``number`` copies of ``src`` into ``dst`` in one compiled loop; reads one element of
+    each copy (so that no copy is optimised away) and returns their sum."""
+    total = 0.0
+    for k in range(number):
+        dst[:] = src
+        total += dst[k % dst.size]
+    return total
+
+
 def copy_bandwidth_bytes_per_s(n_bytes: int = 64 * 2**20) -> float:
     """Copy bandwidth (read + write bytes per second) of an array of ``n_bytes``.
 
     Measure it on arrays of the benchmark's own size: an array that fits in cache copies
     several times faster than the 64 MiB default, and a floor from the latter would be
-    unreachable for a small grid.
+    unreachable for a small grid. The faster of two ways: ``np.copyto`` (libc's memcpy; from
+    Python, each call's ~1 µs is most of a cache-sized copy's time: 36 KiB arrays read
+    5.8 GB/s that way) and the copies in one compiled loop (no per-call cost, but numba's
+    slice copy is slower than memcpy on large arrays: 45 against 63 GB/s at 7 MiB).
     """
     src = np.ones(max(n_bytes // 8, 1))
     dst = np.empty_like(src)
     number = max(1, (64 * 2**20) // max(n_bytes, 1))  # small arrays: many copies per timing
     np.copyto(dst, src)
-    t = best_time(lambda: np.copyto(dst, src), repeat=5, number=number)
-    return 2.0 * src.nbytes / t
+    _copies(src, dst, 1)
+    from_python = best_time(lambda: np.copyto(dst, src), repeat=5, number=number)
+    compiled = best_time(lambda: _copies(src, dst, number), repeat=5) / number
+    return 2.0 * src.nbytes / min(from_python, compiled)
 
 
 def _polynomial_py(x: np.ndarray, out: np.ndarray, sweeps: int) -> None:

@@ -152,6 +152,14 @@ def _source_kernel(
             out[i, j] = 0.5 * sech2_u * (drive - tanh_u * slope2)
 
 
+def explicit_steps(nx: int, end_time: float = END_TIME) -> int:
+    """Forward-Euler steps of :func:`l2_error` to ``end_time`` on ``nx × nx/2`` cells: the
+    fewest with Δt ≤ 0.8 × 2/(8κ/Δx² + 2h), the explicit limit of the Laplacian and the
+    double well."""
+    dx = 1.0 / nx
+    return math.ceil(end_time / (STABILITY_SAFETY * 2.0 / (8.0 * KAPPA / dx**2 + 2.0)))
+
+
 def l2_error(nx: int, end_time: float = END_TIME) -> float:
     """L2 error at ``end_time`` on an ``nx × nx/2`` grid (forward Euler, Δt ≈ 0.2 Δx²/κ)."""
     if nx % 2:
@@ -161,8 +169,7 @@ def l2_error(nx: int, end_time: float = END_TIME) -> float:
     weight = Laplacian(Grid((nx, ny), spacing=dx)).w_other
     x = (np.arange(nx, dtype=np.float64) + 0.5) * dx
     y = (np.arange(ny, dtype=np.float64) + 0.5) * dx
-    stable_dt = STABILITY_SAFETY * 2.0 / (8.0 * KAPPA / dx**2 + 2.0)
-    steps = math.ceil(end_time / stable_dt)
+    steps = explicit_steps(nx, end_time)
     dt = end_time / steps
     eta0 = exact_solution(x, y, 0.0)
     final = kernels.explicit_run(eta0, np.empty_like(eta0), x, dx, weight, dt, steps)

@@ -97,3 +97,27 @@ def test_stiff_diffusion_alone_reports_the_memory_floor(monkeypatch) -> None:
         assert floor["step_over_floor"] == pytest.approx(floor["step_s"] / floor["floor_step_s"])
         assert floor["bytes_read_per_step"] > 0 and floor["copy_bandwidth_GB_per_s"] > 0
     assert "not installed" in report["fipy"]["skipped"]
+
+
+def test_the_floors_of_the_peer_problems_need_no_peer() -> None:
+    from pfdem.bench.floors import floors_of_peer_problems
+
+    result = floors_of_peer_problems(quick=True)
+    entries = [*result["bm7_explicit"].values(), result["coupled"]]
+    assert [int(k) for k in result["bm7_explicit"]] == [16, 24, 32]
+    for floor in entries:
+        assert floor["floor_step_s"] == max(floor["memory_floor_s"], floor["arithmetic_floor_s"])
+        assert floor["step_over_floor"] == pytest.approx(floor["step_s"] / floor["floor_step_s"])
+        assert floor["step_over_floor"] > 0.5  # a step measured faster than its floor is a bug
+    coupled = result["coupled"]
+    assert 0 < coupled["solve_unknowns"] < coupled["cells"]  # the solve is restricted
+    assert coupled["bytes_per_step"] > 5 * 8 * coupled["cells"]  # the factor is read too
+
+
+def test_bm7_and_coupled_comparisons_report_the_floor_without_peers(monkeypatch) -> None:
+    monkeypatch.setattr(peers, "import_peer", lambda name: None)
+    bm7 = peers.bm7_comparison(quick=True)
+    assert set(bm7["pfdem_floor"]) == {"16", "24", "32"}
+    assert "not installed" in bm7["py-pde"]["skipped"]
+    coupled = peers.coupled_comparison(quick=True)
+    assert coupled["pfdem_floor"]["steps"] == 20
