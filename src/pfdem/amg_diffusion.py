@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from pfdem.blas_threads import limited_blas_threads
 from pfdem.lagged_factor import ShiftedMatrix
 from pfdem.multigrid import (
     LinearSolverError,
@@ -53,7 +54,9 @@ class AMGConjugateGradient:
 
         # the last two diffusive changes of the plain (False) and reactive (True) solves at Δt
         history: dict[bool, list[NDArray[np.float64]]] = {False: [], True: []}
-        return system, VCyclePreconditioner(system), history, False
+        with limited_blas_threads(1):
+            preconditioner = VCyclePreconditioner(system)
+        return system, preconditioner, history, False
 
     def _prepare_reactive(
         self, dt: float, reaction: NDArray[np.float64], mass: NDArray[np.float64]

@@ -34,6 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from pfdem.active_matrix import FaceGeometry, active_diffusion_matrix
 from pfdem.amg_diffusion import AMGConjugateGradient
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.envelope_cholesky import EnvelopeCholesky, rcm_envelope
@@ -69,6 +70,8 @@ class DiffusionSolver(ABC):
         self.grid = grid
         self.theta = theta
         self.volumes = grid.cell_volumes.ravel()
+        self._faces = FaceGeometry.of(grid)
+        self._diffusivity: NDArray[np.float64] | None = None
         self._matrix: sp.csr_matrix | None = None
         self._active_matrix: sp.csr_matrix | None = None
         self._active_index: NDArray[np.intp] = np.arange(0)
@@ -78,15 +81,16 @@ class DiffusionSolver(ABC):
         self.factorisations = 0
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
-        """Assemble ``K`` for a new diffusivity map (drops cached factorisations)."""
-        matrix = diffusion_matrix(self.grid, diffusivity, self.face_mean)
-        self._matrix = matrix
-        self._active_index = np.flatnonzero(matrix.diagonal() != 0.0)
-        index = self._active_index
-        self._active_matrix = active = matrix[index][:, index].tocsr()
-        self._active_volumes = self.volumes[index]
-        rows = np.repeat(np.arange(index.size), np.diff(active.indptr))
-        self._diagonal = np.flatnonzero(active.indices == rows)  # every K_ii < 0 is stored
+        """Assemble ``K`` on the diffusive cells for a new diffusivity map, in one compiled
+        pass (:func:`pfdem.active_matrix.active_diffusion_matrix`; drops cached
+        factorisations)."""
+        active = active_diffusion_matrix(self.grid, diffusivity, self.face_mean, self._faces)
+        self._diffusivity = np.array(diffusivity, dtype=np.float64)
+        self._matrix = None
+        self._active_matrix = active.matrix
+        self._active_index = active.index
+        self._active_volumes = self.volumes[active.index]
+        self._diagonal = active.diagonal  # every K_ii < 0 is stored
         self._cache.clear()
 
     @property
@@ -96,16 +100,19 @@ class DiffusionSolver(ABC):
 
     @property
     def matrix(self) -> sp.csr_matrix:
-        if self._matrix is None:
+        """``K`` on the whole grid (:func:`pfdem.operators.diffusion_matrix`), built on first
+        use: the solves need only its diffusive block."""
+        if self._diffusivity is None:
             raise RuntimeError("set_diffusivity must be called before solving")
+        if self._matrix is None:
+            self._matrix = diffusion_matrix(self.grid, self._diffusivity, self.face_mean)
         return self._matrix
 
     def _system(self, dt: float) -> sp.csr_matrix:
-        """``V - θ Δt K`` on the diffusive cells."""
-        if self._active_matrix is None:
-            raise RuntimeError("set_diffusivity must be called before solving")
-        volumes = self._active_volumes
-        return (sp.diags(volumes) - (self.theta * dt) * self._active_matrix).tocsr()
+        """``V - θ Δt K`` on the diffusive cells, with the pattern of ``K`` (entry by entry
+        ``-(θΔt K_ij)``, plus ``V_i`` on the diagonal: the arithmetic of
+        ``diags(V) - (θΔt) K``)."""
+        return self._reactive_system(dt, self._active_volumes).tocsr()
 
     def _reactive_system(self, dt: float, mass: NDArray[np.float64]) -> ShiftedMatrix:
         """``V(1 + a) - θ Δt K`` on the diffusive cells (``mass`` = ``V(1 + a)`` there), as
@@ -143,11 +150,16 @@ class DiffusionSolver(ABC):
         ``reactive_tolerance`` / ``tolerance`` of the step's change, then makes the balance
         ``Σ V((1 + a) u¹ - u⁰ - Δs) = 0`` exact.
         """
-        _ = self.matrix  # raises before the first set_diffusivity
-        fast = self._cache.get(dt) if self.theta == 1.0 and reaction is None else None
+        if self._active_matrix is None:
+            raise RuntimeError("set_diffusivity must be called before solving")
+        fast = None
+        if self.theta == 1.0 and reaction is None and self._active_index.size:
+            # factorised outside limited_blas_threads: setting the OpenBLAS thread count and
+            # back costs ~0.25 ms, and only a SuperLU or AMG set-up, which caps the threads
+            # itself, needs it
+            fast = self._prepared(dt)
         if isinstance(fast, EnvelopeCholesky):
             # backward Euler with the cached envelope factor: one compiled pass, no BLAS
-            self._cache.move_to_end(dt)
             flat = np.ascontiguousarray(u, dtype=float).ravel()
             source = np.zeros_like(flat) if source_increment is None else source_increment
             stepped, finite = fast.implicit_step(
@@ -266,6 +278,8 @@ class DirectLUSolver(DiffusionSolver):
     dense_fraction: ClassVar[float] = 0.5
     envelope_width_limit: ClassVar[float] = 32.0
     """Largest RMS envelope width (in RCM order) factorised by the envelope Cholesky."""
+    _pattern: EnvelopeCholesky | None
+    """The last envelope factor: its order and envelope serve every system of its pattern."""
 
     @property
     def ordering(self) -> str:
@@ -274,18 +288,27 @@ class DirectLUSolver(DiffusionSolver):
         return "MMD_AT_PLUS_A" if share >= self.dense_fraction else "COLAMD"
 
     def _prepare(self, system: sp.csr_matrix) -> Any:
+        # Every system of a map (any Δt, with or without a reaction) has the pattern of K:
+        # an envelope factor of that pattern only redoes the numeric phase (no RCM order).
+        if self._pattern is not None:
+            factor = self._pattern.refactorised(system)
+            if factor is not None:
+                return factor
         order, first, work = rcm_envelope(system)
         if work <= self.envelope_width_limit**2 * system.shape[0]:
-            return EnvelopeCholesky(system, (order, first))
+            factor = EnvelopeCholesky(system, (order, first))
+            self._pattern = factor
+            return factor
         ordering = self.ordering
-        if ordering == "MMD_AT_PLUS_A":
-            return spla.splu(
-                system.tocsc(),
-                permc_spec=ordering,
-                diag_pivot_thresh=0.0,
-                options={"SymmetricMode": True},
-            )
-        return spla.splu(system.tocsc(), permc_spec=ordering)
+        with limited_blas_threads(1):
+            if ordering == "MMD_AT_PLUS_A":
+                return spla.splu(
+                    system.tocsc(),
+                    permc_spec=ordering,
+                    diag_pivot_thresh=0.0,
+                    options={"SymmetricMode": True},
+                )
+            return spla.splu(system.tocsc(), permc_spec=ordering)
 
     reactive_tolerance: ClassVar[float] = 1e-1
     """Accuracy of the reactive solve relative to the step's change (the rule of
@@ -301,7 +324,7 @@ class DirectLUSolver(DiffusionSolver):
         super().__init__(grid, theta)
         self.lagged = LaggedFactors(self.cache_size, self.drift_limit, self.iteration_limit)
         self.last_iterations = 0
-        self._pattern: EnvelopeCholesky | None = None
+        self._pattern = None
         self._changes: list[NDArray[np.float64]] = []
 
     def set_diffusivity(self, diffusivity: NDArray[np.float64]) -> None:
@@ -314,8 +337,8 @@ class DirectLUSolver(DiffusionSolver):
     ) -> Any:
         # The sink only adds V a ≥ 0 to the diagonal. Preconditioner: the factor of this
         # system with the reaction of an earlier step (pfdem.lagged_factor), refactorised
-        # when the reaction has drifted. An envelope factor of the same pattern (any step
-        # size) only redoes the numeric phase.
+        # when the reaction has drifted (by _prepare: an envelope factor of K's pattern only
+        # redoes the numeric phase).
         system = self._reactive_system(dt, mass)
         if not np.min(reaction, initial=0.0) > -1.0:
             # a ≤ -1 somewhere (η overshooting [0, 1] with a long step): the system is not
@@ -323,15 +346,7 @@ class DirectLUSolver(DiffusionSolver):
             return spla.splu(system.tocsr().tocsc())
 
         def factorise() -> Any:
-            matrix = system.tocsr()
-            if self._pattern is not None:
-                factor = self._pattern.refactorised(matrix)
-                if factor is not None:
-                    return factor
-            factor = self._prepare(matrix)
-            if isinstance(factor, EnvelopeCholesky):
-                self._pattern = factor
-            return factor
+            return self._prepare(system.tocsr())
 
         def refresh() -> LaggedFactor:
             return self.lagged.factor_for(dt, reaction, factorise, fresh=True)

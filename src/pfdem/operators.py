@@ -27,6 +27,7 @@ __all__ = [
     "PARALLEL_MIN_CELLS",
     "Laplacian",
     "arithmetic_mean",
+    "checked_diffusivity",
     "diffusion_matrix",
     "harmonic_mean",
     "kernel_threads",
@@ -155,6 +156,20 @@ FACE_MEANS = {"harmonic": harmonic_mean, "arithmetic": arithmetic_mean}
 """Face-averaging rules of :func:`diffusion_matrix`, by name."""
 
 
+def checked_diffusivity(
+    grid: Grid, diffusivity: NDArray[np.float64], face_mean: str
+) -> NDArray[np.float64]:
+    """``diffusivity`` if it can define ``K`` on ``grid`` (the grid's shape, finite, >= 0)
+    with the rule ``face_mean`` (:data:`FACE_MEANS`); raises ``ValueError`` naming the fault."""
+    if face_mean not in FACE_MEANS:
+        raise ValueError(f"face_mean {face_mean!r} unknown; valid: {', '.join(FACE_MEANS)}")
+    if diffusivity.shape != grid.shape:
+        raise ValueError(f"diffusivity shape {diffusivity.shape} != grid shape {grid.shape}")
+    if np.any(diffusivity < 0) or not np.all(np.isfinite(diffusivity)):
+        raise ValueError("diffusivity must be finite and >= 0 everywhere")
+    return diffusivity
+
+
 def diffusion_matrix(
     grid: Grid, diffusivity: NDArray[np.float64], face_mean: str = "harmonic"
 ) -> sp.csr_matrix:
@@ -165,13 +180,8 @@ def diffusion_matrix(
     ``K`` is symmetric, negative semi-definite, with zero row and column sums (conservative,
     zero flux at the boundary) for either rule.
     """
-    if face_mean not in FACE_MEANS:
-        raise ValueError(f"face_mean {face_mean!r} unknown; valid: {', '.join(FACE_MEANS)}")
+    diffusivity = checked_diffusivity(grid, diffusivity, face_mean)
     mean = FACE_MEANS[face_mean]
-    if diffusivity.shape != grid.shape:
-        raise ValueError(f"diffusivity shape {diffusivity.shape} != grid shape {grid.shape}")
-    if np.any(diffusivity < 0) or not np.all(np.isfinite(diffusivity)):
-        raise ValueError("diffusivity must be finite and >= 0 everywhere")
     index = np.arange(grid.size).reshape(grid.shape)
     rows: list[NDArray[np.int64]] = []
     cols: list[NDArray[np.int64]] = []
