@@ -30,6 +30,8 @@ from numpy.typing import NDArray
 from pfdem.grid import Grid
 from pfdem.operators import checked_diffusivity
 
+_U = numba.uint64
+
 
 @dataclass(frozen=True)
 class ActiveMatrix:
@@ -55,58 +57,58 @@ def _transmissibilities(
     sizes: NDArray[np.int64],
     spacing: float,
     harmonic: bool,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(up, down)``: ``up[a, c]`` is ``T_f`` of the face between flat cells ``c`` and
-    ``c + strides[a]``, ``down[a, c]`` that of the face between ``c - strides[a]`` and ``c``
-    (0 where there is no face)."""
+) -> NDArray[np.float64]:
+    """``T[a, c]``: ``T_f`` of the face between flat cells ``c`` and ``c + strides[a]`` (0
+    where there is none, so also at ``c`` the last cell along axis ``a``: the face below
+    ``c`` is ``T[a, c - strides[a]]`` wherever ``c >= strides[a]``)."""
     ndim = strides.size
     cells = diffusivity.size
-    up = np.zeros((ndim, cells))
-    down = np.zeros((ndim, cells))
+    out = np.zeros((ndim, cells))
     for a in range(ndim):
-        stride = strides[a]
-        n = sizes[a]
-        for outer in range(cells // (n * stride)):
-            for i in range(n - 1):
-                first = (outer * n + i) * stride
-                for c in range(first, first + stride):
-                    lo = diffusivity[c]
-                    hi = diffusivity[c + stride]
-                    if harmonic:
-                        total = lo + hi
-                        face = 2.0 * lo * hi / total if total > 0.0 else 0.0
-                    else:
-                        face = 0.5 * (lo + hi)
-                    value = areas[a, c] * face / spacing
-                    up[a, c] = value
-                    down[a, c + stride] = value
-    return up, down
+        area = areas[a]
+        face_t = out[a]
+        stride = _U(strides[a])
+        n = _U(sizes[a])
+        for outer in range(_U(cells) // (n * stride)):
+            # the cells of this block that have a face towards + (unsigned: no wrap-around)
+            begin = outer * n * stride
+            for c in range(begin, begin + (n - _U(1)) * stride):
+                lo = diffusivity[c]
+                hi = diffusivity[c + stride]
+                if harmonic:
+                    if lo == 0.0 or hi == 0.0:
+                        continue  # 2ab/(a+b) = 0: no face (and no division)
+                    face = 2.0 * lo * hi / (lo + hi)
+                else:
+                    face = 0.5 * (lo + hi)
+                face_t[c] = area[c] * face / spacing
+    return out
 
 
 @numba.njit(cache=True)
 def _assemble(
-    up: NDArray[np.float64],
-    down: NDArray[np.float64],
+    t: NDArray[np.float64],
     strides: NDArray[np.int64],
     index_type: NDArray[np.int32],
 ) -> tuple[
     NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], NDArray[np.float64], NDArray[np.int64]
 ]:
-    """Restricted CSR arrays from the face transmissibilities of :func:`_transmissibilities`;
-    ``index_type`` only gives the dtype of ``indptr`` and ``indices``. Returns ``(index,
-    indptr, indices, data, diagonal)``."""
-    ndim, cells = up.shape
-    new = np.full(cells, -1, dtype=np.int64)
+    """Restricted CSR arrays from the face transmissibilities ``t`` of
+    :func:`_transmissibilities`; ``index_type`` only gives the dtype of ``indptr`` and
+    ``indices``. Returns ``(index, indptr, indices, data, diagonal)``."""
+    ndim, cells = t.shape
+    new = np.empty(cells, dtype=np.int64)
     count = 0
     nnz = 0
     for c in range(cells):
         degree = 0
         for a in range(ndim):
-            degree += (up[a, c] > 0.0) + (down[a, c] > 0.0)
-        if degree:
-            new[c] = count
-            count += 1
-            nnz += degree + 1
+            degree += t[a, c] > 0.0
+            if c >= strides[a]:
+                degree += t[a, c - strides[a]] > 0.0
+        new[c] = count if degree else -1
+        count += degree > 0
+        nnz += degree + (degree > 0)
     index = np.empty(count, dtype=np.int64)
     indptr = np.empty(count + 1, dtype=index_type.dtype)
     indices = np.empty(nnz, dtype=index_type.dtype)
@@ -120,25 +122,26 @@ def _assemble(
             continue
         index[row] = c
         # columns ascending: c - strides[0] < ... < c - strides[-1] < c < c + strides[-1] ...
-        for a in range(ndim):
-            if down[a, c] > 0.0:
-                indices[p] = new[c - strides[a]]
-                data[p] = down[a, c]
-                p += 1
         # -Σ_f T_f in diffusion_matrix's order: per axis the + face, then the - face (a face
         # that does not conduct subtracts 0, which changes no sum)
         s = 0.0
         for a in range(ndim):
-            s -= up[a, c]
-            s -= down[a, c]
+            s -= t[a, c]
+            if c >= strides[a]:
+                below = t[a, c - strides[a]]
+                s -= below
+                if below > 0.0:
+                    indices[p] = new[c - strides[a]]
+                    data[p] = below
+                    p += 1
         diagonal[row] = p
         indices[p] = row
         data[p] = s
         p += 1
         for a in range(ndim - 1, -1, -1):
-            if up[a, c] > 0.0:
+            if t[a, c] > 0.0:
                 indices[p] = new[c + strides[a]]
-                data[p] = up[a, c]
+                data[p] = t[a, c]
                 p += 1
         indptr[row + 1] = p
     return index, indptr, indices, data, diagonal
@@ -187,7 +190,7 @@ def active_diffusion_matrix(
     """
     values = checked_diffusivity(grid, diffusivity, face_mean)
     faces = FaceGeometry.of(grid) if geometry is None else geometry
-    up, down = _transmissibilities(
+    t = _transmissibilities(
         np.ascontiguousarray(values, dtype=np.float64).ravel(),
         faces.areas,
         faces.strides,
@@ -196,7 +199,7 @@ def active_diffusion_matrix(
         face_mean == "harmonic",
     )
     index_type = np.zeros(0, dtype=np.int32 if 7 * grid.size < 2**31 - 1 else np.int64)
-    index, indptr, indices, data, diagonal = _assemble(up, down, faces.strides, index_type)
+    index, indptr, indices, data, diagonal = _assemble(t, faces.strides, index_type)
     m = index.size
     matrix = sp.csr_matrix((data, indices, indptr), shape=(m, m))
     matrix.has_canonical_format = True

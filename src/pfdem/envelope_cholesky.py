@@ -32,6 +32,37 @@ class NotPositiveDefiniteError(ArithmeticError):
     """A pivot of the Cholesky factorisation was not positive."""
 
 
+_U = numba.uint64
+
+
+@numba.njit(cache=True)
+def _row_entry(
+    values: NDArray[np.float64], first: NDArray[np.int64], start: NDArray[np.int64], i: int, j: int
+) -> float:
+    """``L_ij = (A_ij - Σ_{k = max(f_i, f_j)}^{j-1} L_ik L_jk) / L_jj`` (``j < i``), from
+    ``values`` holding ``A_ij`` and the rows of ``L`` computed so far."""
+    base_i = _U(start[i] - first[i])
+    base_j = _U(start[j] - first[j])
+    uj = _U(j)
+    s = values[base_i + uj]
+    for k in range(_U(max(first[i], first[j])), uj):
+        s -= values[base_i + k] * values[base_j + k]
+    return s / values[base_j + uj]
+
+
+@numba.njit(cache=True)
+def _pivot(
+    values: NDArray[np.float64], first: NDArray[np.int64], start: NDArray[np.int64], i: int
+) -> float:
+    """``A_ii - Σ_{k = f_i}^{i-1} L_ik²``, whose square root is ``L_ii``."""
+    base_i = _U(start[i] - first[i])
+    ui = _U(i)
+    s = values[base_i + ui]
+    for k in range(_U(first[i]), ui):
+        s -= values[base_i + k] * values[base_i + k]
+    return s
+
+
 @numba.njit(cache=True)
 def _factor(
     indptr: NDArray[np.int32],
@@ -42,7 +73,16 @@ def _factor(
     start: NDArray[np.int64],
 ) -> tuple[NDArray[np.float64], int]:
     """Envelope Cholesky of the CSR matrix with its row and column ``r`` moved to
-    ``position[r]`` (no permuted copy is built); returns (values, failed pivot or -1)."""
+    ``position[r]`` (no permuted copy is built); returns (values, failed pivot or -1).
+
+    Rows are factorised four at a time (``i .. i+3``): their entries in each column
+    ``j < i`` (:func:`_row_entry`'s sum, over the columns ``k < j`` the rows share) run side
+    by side, then the block's own triangle and pivots row by row. Every entry keeps the
+    terms of the row-by-row algorithm in their ascending order, so ``L`` is the same to the
+    bit (``tests/unit/test_envelope_cholesky.py``); but where one row's entries wait on each
+    other (``L_ij`` enters the sum of ``L_i,j+1``, through a division), four rows' chains
+    overlap: 1.26 → 0.5 ms on the main job's system of 5 395 unknowns (docs/performance.md).
+    """
     n = first.size
     values = np.zeros(start[n])
     for row in range(n):
@@ -52,26 +92,67 @@ def _factor(
             j = position[indices[p]]
             if j <= i:
                 values[base + j] += data[p]
-    for i in range(n):
-        fi = first[i]
-        base_i = start[i] - fi
-        for j in range(fi, i):
+    blocked = n - n % 4
+    for i in range(0, blocked, 4):
+        f0, f1, f2, f3 = first[i], first[i + 1], first[i + 2], first[i + 3]
+        r0 = _U(start[i] - f0)
+        r1 = _U(start[i + 1] - f1)
+        r2 = _U(start[i + 2] - f2)
+        r3 = _U(start[i + 3] - f3)
+        for j in range(min(min(f0, f1), min(f2, f3)), i):
             fj = first[j]
-            base_j = start[j] - fj
-            s = values[base_i + j]
-            for k in range(max(fi, fj), j):
-                s -= values[base_i + k] * values[base_j + k]
-            values[base_i + j] = s / values[base_j + j]
-        s = values[base_i + i]
-        for k in range(fi, i):
-            s -= values[base_i + k] * values[base_i + k]
+            if max(max(f0, f1), max(f2, f3)) > j:  # a row's envelope starts right of j
+                for q in range(4):
+                    if first[i + q] <= j:
+                        base_q = start[i + q] - first[i + q]
+                        values[base_q + j] = _row_entry(values, first, start, i + q, j)
+                continue
+            # unsigned indices: no negative-index wrap-around test per load
+            uj = _U(j)
+            bj = _U(start[j] - fj)
+            b0, b1, b2, b3 = _U(max(f0, fj)), _U(max(f1, fj)), _U(max(f2, fj)), _U(max(f3, fj))
+            shared = max(max(b0, b1), max(b2, b3))
+            s0 = values[r0 + uj]
+            s1 = values[r1 + uj]
+            s2 = values[r2 + uj]
+            s3 = values[r3 + uj]
+            for k in range(b0, shared):
+                s0 -= values[r0 + k] * values[bj + k]
+            for k in range(b1, shared):
+                s1 -= values[r1 + k] * values[bj + k]
+            for k in range(b2, shared):
+                s2 -= values[r2 + k] * values[bj + k]
+            for k in range(b3, shared):
+                s3 -= values[r3 + k] * values[bj + k]
+            for k in range(shared, uj):
+                y = values[bj + k]
+                s0 -= values[r0 + k] * y
+                s1 -= values[r1 + k] * y
+                s2 -= values[r2 + k] * y
+                s3 -= values[r3 + k] * y
+            d = values[bj + uj]
+            values[r0 + uj] = s0 / d
+            values[r1 + uj] = s1 / d
+            values[r2 + uj] = s2 / d
+            values[r3 + uj] = s3 / d
+        for q in range(4):
+            row = i + q
+            base = start[row] - first[row]
+            for j in range(max(i, first[row]), row):
+                values[base + j] = _row_entry(values, first, start, row, j)
+            s = _pivot(values, first, start, row)
+            if not s > 0.0:
+                return values, row
+            values[base + row] = math.sqrt(s)
+    for row in range(blocked, n):
+        base = start[row] - first[row]
+        for j in range(first[row], row):
+            values[base + j] = _row_entry(values, first, start, row, j)
+        s = _pivot(values, first, start, row)
         if not s > 0.0:
-            return values, i
-        values[base_i + i] = math.sqrt(s)
+            return values, row
+        values[base + row] = math.sqrt(s)
     return values, -1
-
-
-_U = numba.uint64
 
 
 @numba.njit(cache=True)
@@ -327,6 +408,8 @@ class EnvelopeCholesky:
         indptr, indices = self._source_pattern
         if not (
             isinstance(matrix, sp.csr_matrix | sp.csr_array)
+            and matrix.shape == self.shape
+            and matrix.nnz == indices.size
             and np.array_equal(matrix.indptr, indptr)
             and np.array_equal(matrix.indices, indices)
         ):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -13,6 +14,8 @@ from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     NotPositiveDefiniteError,
     _factor,
+    _first_columns,
+    _inverse,
     rcm_envelope,
 )
 from pfdem.grid import Grid
@@ -144,3 +147,83 @@ def test_blocked_sweeps_give_the_row_sweeps_to_the_bit(shape):
     a = _system(Grid(shape, geometry="axisymmetric"))
     b = np.random.default_rng(1).random(a.shape[0]) + 0.5
     np.testing.assert_array_equal(EnvelopeCholesky(a).solve(b), _row_sweeps(a, b))
+
+
+@numba.njit
+def _factor_row_by_row(indptr, indices, data, position, first, start):  # type: ignore[no-untyped-def]
+    """Reference: the envelope Cholesky one row and one entry at a time (the loop _factor ran
+    before issue 11's four-row blocks)."""
+    n = first.size
+    values = np.zeros(start[n])
+    for row in range(n):
+        i = position[row]
+        base = start[i] - first[i]
+        for p in range(indptr[row], indptr[row + 1]):
+            j = position[indices[p]]
+            if j <= i:
+                values[base + j] += data[p]
+    for i in range(n):
+        fi = first[i]
+        base_i = start[i] - fi
+        for j in range(fi, i):
+            fj = first[j]
+            base_j = start[j] - fj
+            s = values[base_i + j]
+            for k in range(max(fi, fj), j):
+                s -= values[base_i + k] * values[base_j + k]
+            values[base_i + j] = s / values[base_j + j]
+        s = values[base_i + i]
+        for k in range(fi, i):
+            s -= values[base_i + k] * values[base_i + k]
+        if not s > 0.0:
+            return values, i
+        values[base_i + i] = np.sqrt(s)
+    return values, -1
+
+
+def _random_spd(n: int, seed: int) -> sp.csr_matrix:
+    """Symmetric, strictly diagonally dominant: rows with irregular first columns."""
+    off = sp.random(n, n, density=4.0 / n, random_state=seed)
+    off = off + off.T
+    return (off + sp.diags(np.asarray(abs(off).sum(axis=1)).ravel() + 1.0)).tocsr()
+
+
+@pytest.mark.parametrize("case", ["rcm_axisymmetric", "rcm_cartesian", "natural", "random"])
+def test_four_row_factor_is_the_row_by_row_factor_to_the_bit(case):
+    """Also where first columns jump within a block of four rows (natural order of a random
+    matrix) and n mod 4 != 0 (the remainder rows)."""
+    if case == "rcm_axisymmetric":
+        a = _system(Grid((30, 17), geometry="axisymmetric"))
+    elif case == "rcm_cartesian":
+        a = _system(Grid((13, 23)))
+    else:
+        a = _random_spd(203, seed=1)
+    if case in ("natural", "random"):
+        order = np.arange(a.shape[0], dtype=np.int64)
+        if case == "random":
+            order = np.random.default_rng(2).permutation(a.shape[0]).astype(np.int64)
+        position = _inverse(order)
+        first = _first_columns(a.indptr, a.indices, position)
+    else:
+        order, first, _ = rcm_envelope(a)
+        position = _inverse(order)
+    n = first.size
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.arange(n) - first + 1, out=start[1:])
+    args = (a.indptr, a.indices, a.data.astype(float), position, first, start)
+    expected, failed_expected = _factor_row_by_row(*args)
+    got, failed = _factor(*args)
+    assert failed == failed_expected == -1
+    np.testing.assert_array_equal(got.view(np.int64), expected.view(np.int64))
+
+
+def test_four_row_factor_reports_the_same_failed_pivot():
+    a = _random_spd(61, seed=3).tolil()
+    a[37, 37] = -1.0
+    a = a.tocsr()
+    position = np.arange(61, dtype=np.int64)
+    first = _first_columns(a.indptr, a.indices, position)
+    start = np.zeros(62, dtype=np.int64)
+    np.cumsum(np.arange(61) - first + 1, out=start[1:])
+    args = (a.indptr, a.indices, a.data, position, first, start)
+    assert _factor(*args)[1] == _factor_row_by_row(*args)[1] == 37

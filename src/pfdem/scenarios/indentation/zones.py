@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -75,29 +76,72 @@ def film_start_rows(
     return target if bool(np.nanmax(off) > hysteresis) else previous
 
 
+@numba.njit(cache=True)
+def _zone_masks(
+    nr: int, nz: int, radius: int, film: int, well_start: int, start: NDArray[np.int64]
+) -> tuple[
+    NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]
+]:
+    """(material, film, indenter, tube, well) of the module doc, in one pass over the cells
+    (``start[r]`` the film band's first row of indenter column ``r < radius``)."""
+    material = np.zeros((nr, nz), dtype=np.bool_)
+    band = np.zeros((nr, nz), dtype=np.bool_)
+    indenter = np.zeros((nr, nz), dtype=np.bool_)
+    tube = np.zeros((nr, nz), dtype=np.bool_)
+    well = np.zeros((nr, nz), dtype=np.bool_)
+    for r in range(nr):
+        for z in range(well_start, nz):
+            well[r, z] = True
+        if r >= radius:
+            for z in range(min(well_start, nz)):
+                tube[r, z] = True
+            continue
+        for z in range(min(well_start, nz)):
+            if z < start[r]:
+                material[r, z] = True
+            elif z < start[r] + film:
+                band[r, z] = True
+            else:
+                indenter[r, z] = True
+    return material, band, indenter, tube, well
+
+
 def build_zones(cells: IndentationCells, film_start: NDArray[np.int64]) -> Zones:
+    """The zones of the module doc for the film band's first rows ``film_start`` (one per
+    indenter column)."""
     nr, nz = cells.shape
-    rows = np.arange(nz)[None, :]
-    cols = np.arange(nr)[:, None]
-    under = cols < cells.radius
-    start = np.zeros(nr, dtype=np.int64)
-    start[: cells.radius] = film_start
-    start_b = start[:, None]
-    well = np.broadcast_to(rows >= cells.well_start, (nr, nz))
-    film = under & (rows >= start_b) & (rows < start_b + cells.film) & ~well
-    indenter = under & (rows >= start_b + cells.film) & ~well
-    tube = np.broadcast_to(~under, (nr, nz)) & ~well
-    material = ~(film | indenter | tube | well)
-    return Zones(material, film, indenter, tube, np.array(well), film_start.copy())
+    start = np.ascontiguousarray(film_start, dtype=np.int64)
+    if start.shape != (cells.radius,):
+        raise ValueError(f"film_start must have {cells.radius} entries, got {start.shape}")
+    material, film, indenter, tube, well = _zone_masks(
+        nr, nz, cells.radius, cells.film, cells.well_start, start
+    )
+    return Zones(material, film, indenter, tube, well, film_start.copy())
 
 
 def diffusivity_map(
     zones: Zones, film_diffusivity: float, pore_factor: float
 ) -> NDArray[np.float64]:
     """κ_c: film value in the film, ``pore_factor`` × that in tube and well, 0 elsewhere."""
-    out = np.zeros(zones.film.shape)
-    out[zones.film] = film_diffusivity
-    out[zones.tube | zones.well] = pore_factor * film_diffusivity
+    return _fill_map(zones.film, zones.tube, zones.well, film_diffusivity, pore_factor)
+
+
+@numba.njit(cache=True)
+def _fill_map(
+    film: NDArray[np.bool_],
+    tube: NDArray[np.bool_],
+    well: NDArray[np.bool_],
+    film_diffusivity: float,
+    pore_factor: float,
+) -> NDArray[np.float64]:
+    pore = pore_factor * film_diffusivity
+    out = np.zeros(film.shape)
+    for r in range(film.shape[0]):
+        for z in range(film.shape[1]):
+            if tube[r, z] or well[r, z]:
+                out[r, z] = pore
+            elif film[r, z]:
+                out[r, z] = film_diffusivity
     return out
 
 

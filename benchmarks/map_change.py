@@ -1,0 +1,110 @@
+"""CPU time of one κ_c map change of the main job, old assembly against the compiled one.
+
+Runs the main job once (``examples/indentation.toml``, figures off) recording every map given
+to the solute solver and the step size of the step after it, then replays those maps
+``ROUNDS`` times, alternating in each round:
+
+- old: what ``DiffusionSolver.set_diffusivity`` and the first step's factorisation did before
+  issue 11's map-change work: ``diffusion_matrix`` on the whole grid, the submatrix of its
+  non-zero diagonal, ``diags(V) - Δt K``, ``rcm_envelope``, ``EnvelopeCholesky``;
+- new: ``DirectLUSolver.set_diffusivity`` then ``_prepared(dt)`` (the factor the step uses).
+
+Prints the CPU time per change (``time.process_time``, median and minimum over the rounds),
+checks that both factors solve one right-hand side to the same bits, and the load average.
+Run from the repository root:
+
+    PYTHONPATH=$PWD/src python benchmarks/map_change.py [ROUNDS]
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from pfdem.api import run
+from pfdem.diffusion import DiffusionSolver, DirectLUSolver
+from pfdem.envelope_cholesky import EnvelopeCholesky, rcm_envelope
+from pfdem.grid import Grid
+from pfdem.operators import diffusion_matrix
+
+
+def record_maps() -> tuple[Grid, list[np.ndarray], list[float]]:
+    """The main job's maps and the step after each (one in-process run)."""
+    maps: list[np.ndarray] = []
+    steps: list[float] = []
+    grids: list[Grid] = []
+    set_diffusivity, step = DiffusionSolver.set_diffusivity, DiffusionSolver.step
+
+    def recording_set(self, diffusivity):  # type: ignore[no-untyped-def]
+        maps.append(np.array(diffusivity))
+        grids.append(self.grid)
+        return set_diffusivity(self, diffusivity)
+
+    def recording_step(self, u, dt, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if len(steps) < len(maps):
+            steps.append(dt)
+        return step(self, u, dt, *args, **kwargs)
+
+    DiffusionSolver.set_diffusivity = recording_set  # type: ignore[method-assign]
+    DiffusionSolver.step = recording_step  # type: ignore[method-assign]
+    try:
+        out = os.path.join(tempfile.mkdtemp(), "run")
+        run("examples/indentation.toml", out, ["output.figures=false"], progress=False)
+    finally:
+        DiffusionSolver.set_diffusivity = set_diffusivity  # type: ignore[method-assign]
+        DiffusionSolver.step = step  # type: ignore[method-assign]
+    return grids[0], maps, steps
+
+
+def old_change(grid: Grid, kappa: np.ndarray, dt: float) -> EnvelopeCholesky:
+    matrix = diffusion_matrix(grid, kappa)
+    index = np.flatnonzero(matrix.diagonal() != 0.0)
+    active = matrix[index][:, index].tocsr()
+    system = (sp.diags(grid.cell_volumes.ravel()[index]) - dt * active).tocsr()
+    order, first, _ = rcm_envelope(system)
+    return EnvelopeCholesky(system, (order, first))
+
+
+def new_change(solver: DirectLUSolver, kappa: np.ndarray, dt: float) -> EnvelopeCholesky:
+    solver.set_diffusivity(kappa)
+    factor = solver._prepared(dt)
+    assert isinstance(factor, EnvelopeCholesky)
+    return factor
+
+
+def main(rounds: int) -> None:
+    logging.disable(logging.WARNING)
+    grid, maps, steps = record_maps()
+    solver = DirectLUSolver(grid)
+    rhs = np.random.default_rng(0).random(grid.size)
+    for kappa, dt in zip(maps, steps, strict=True):  # same bits, and warm caches
+        old, new = old_change(grid, kappa, dt), new_change(solver, kappa, dt)
+        b = rhs[: old.shape[0]]
+        assert np.array_equal(old.solve(b), new.solve(b))
+    times: dict[str, list[float]] = {"old": [], "new": []}
+    load = os.getloadavg()
+    for _ in range(rounds):
+        for name in ("old", "new"):
+            start = time.process_time()
+            for kappa, dt in zip(maps, steps, strict=True):
+                if name == "old":
+                    old_change(grid, kappa, dt)
+                else:
+                    new_change(solver, kappa, dt)
+            times[name].append((time.process_time() - start) / len(maps))
+    ms = {k: (1e3 * statistics.median(v), 1e3 * min(v)) for k, v in times.items()}
+    print(f"{len(maps)} maps, {solver.active_cells} unknowns, load {load} -> {os.getloadavg()}")
+    for name, (median, best) in ms.items():
+        print(f"{name}: {median:.3f} ms per change (median of {rounds}), min {best:.3f} ms")
+    print(f"old / new: {ms['old'][0] / ms['new'][0]:.2f} (medians)")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20)
