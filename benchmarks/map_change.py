@@ -6,7 +6,8 @@ to the solute solver and the step size of the step after it, then replays those 
 
 - old: what ``DiffusionSolver.set_diffusivity`` and the first step's factorisation did before
   issue 11's map-change work: ``diffusion_matrix`` on the whole grid, the submatrix of its
-  non-zero diagonal, ``diags(V) - Δt K``, ``rcm_envelope``, ``EnvelopeCholesky``;
+  non-zero diagonal, ``diags(V) - Δt K``, ``rcm_envelope``, the row-by-row envelope factor
+  (the tests' reference, ``tests/unit/test_envelope_cholesky.py``) and ``_blocks``;
 - new: ``DirectLUSolver.set_diffusivity`` then ``_prepared(dt)`` (the factor the step uses).
 
 Prints the CPU time per change (``time.process_time``, median and minimum over the rounds),
@@ -25,14 +26,19 @@ import sys
 import tempfile
 import time
 
+from pathlib import Path
+
 import numpy as np
 import scipy.sparse as sp
 
 from pfdem.api import run
 from pfdem.diffusion import DiffusionSolver, DirectLUSolver
-from pfdem.envelope_cholesky import EnvelopeCholesky, rcm_envelope
+from pfdem.envelope_cholesky import EnvelopeCholesky, _blocks, _inverse, _solve, rcm_envelope
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "unit"))
+from test_envelope_cholesky import _factor_row_by_row  # noqa: E402
 
 
 def record_maps() -> tuple[Grid, list[np.ndarray], list[float]]:
@@ -63,13 +69,21 @@ def record_maps() -> tuple[Grid, list[np.ndarray], list[float]]:
     return grids[0], maps, steps
 
 
-def old_change(grid: Grid, kappa: np.ndarray, dt: float) -> EnvelopeCholesky:
+def old_change(grid: Grid, kappa: np.ndarray, dt: float) -> tuple:
+    """The pre-issue-11 change; returns what its solve needs (``_solve``'s arguments)."""
     matrix = diffusion_matrix(grid, kappa)
     index = np.flatnonzero(matrix.diagonal() != 0.0)
     active = matrix[index][:, index].tocsr()
     system = (sp.diags(grid.cell_volumes.ravel()[index]) - dt * active).tocsr()
     order, first, _ = rcm_envelope(system)
-    return EnvelopeCholesky(system, (order, first))
+    n = first.size
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.arange(n) - first + 1, out=start[1:])
+    values, failed = _factor_row_by_row(
+        system.indptr, system.indices, system.data, _inverse(order), first, start
+    )
+    assert failed == -1
+    return (*_blocks(values, first, start), order)
 
 
 def new_change(solver: DirectLUSolver, kappa: np.ndarray, dt: float) -> EnvelopeCholesky:
@@ -86,8 +100,8 @@ def main(rounds: int) -> None:
     rhs = np.random.default_rng(0).random(grid.size)
     for kappa, dt in zip(maps, steps, strict=True):  # same bits, and warm caches
         old, new = old_change(grid, kappa, dt), new_change(solver, kappa, dt)
-        b = rhs[: old.shape[0]]
-        assert np.array_equal(old.solve(b), new.solve(b))
+        b = rhs[: new.shape[0]]
+        assert np.array_equal(_solve(*old, b), new.solve(b))
     times: dict[str, list[float]] = {"old": [], "new": []}
     load = os.getloadavg()
     for _ in range(rounds):

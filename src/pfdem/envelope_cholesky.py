@@ -179,23 +179,30 @@ def _blocks(
             f = min(f, first[i + r])
         bfirst[b] = f
         bstart[b + 1] = bstart[b] + (i - f)
-    joint = np.zeros(4 * bstart[nb])
+    joint = np.empty(4 * bstart[nb])  # every entry written below, in storage order
     tri = np.zeros((nb, 10))
+    firsts = np.empty(4, dtype=np.int64)
+    bases = np.empty(4, dtype=np.int64)
     for b in range(nb):
         i = 4 * b
         f = bfirst[b]
-        p = 4 * bstart[b]
+        p = _U(4 * bstart[b])
+        for r in range(4):
+            row = i + r
+            firsts[r] = first[row] if row < n else i  # a missing row: no entries
+            bases[r] = start[row] - first[row] if row < n else 0
+        for k in range(f, i):
+            for r in range(4):
+                joint[p] = values[bases[r] + k] if k >= firsts[r] else 0.0
+                p += _U(1)
         for r in range(4):
             row = i + r
             if row >= n:
                 tri[b, 6 + r] = 1.0
                 continue
-            fr = first[row]
-            base = start[row] - fr
-            for k in range(max(fr, f), i):
-                joint[p + 4 * (k - f) + r] = values[base + k]
+            base = bases[r]
             for q in range(r):
-                if i + q >= fr:
+                if i + q >= firsts[r]:
                     tri[b, r * (r - 1) // 2 + q] = values[base + i + q]
             tri[b, 6 + r] = values[base + row]
     return bfirst, bstart, joint, tri
