@@ -11,7 +11,9 @@ to the solute solver and the step size of the step after it, then replays those 
 - new: ``DirectLUSolver.set_diffusivity`` then ``_prepared(dt)`` (the factor the step uses).
 
 Prints the CPU time per change (``time.process_time``, median and minimum over the rounds),
-checks that both factors solve one right-hand side to the same bits, and the load average.
+checks that both factors solve one right-hand side to the same bits, and the load average;
+then the new path's pieces (median per change) and, in the main job itself (four warm runs
+in this process, the last one counted), the CPU time of each map-change function per call.
 Run from the repository root:
 
     PYTHONPATH=$PWD/src python benchmarks/map_change.py [ROUNDS]
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import statistics
 import sys
 import tempfile
@@ -33,7 +36,17 @@ import scipy.sparse as sp
 
 from pfdem.api import run
 from pfdem.diffusion import DiffusionSolver, DirectLUSolver
-from pfdem.envelope_cholesky import EnvelopeCholesky, _blocks, _inverse, _solve, rcm_envelope
+import pfdem.envelope_cholesky as envelope
+import pfdem.scenarios.indentation.scenario as indentation
+from pfdem.active_matrix import active_diffusion_matrix
+from pfdem.envelope_cholesky import (
+    EnvelopeCholesky,
+    _blocks,
+    _factor,
+    _inverse,
+    _solve,
+    rcm_envelope,
+)
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
@@ -63,6 +76,7 @@ def record_maps() -> tuple[Grid, list[np.ndarray], list[float]]:
     try:
         out = os.path.join(tempfile.mkdtemp(), "run")
         run("examples/indentation.toml", out, ["output.figures=false"], progress=False)
+        shutil.rmtree(os.path.dirname(out))
     finally:
         DiffusionSolver.set_diffusivity = set_diffusivity  # type: ignore[method-assign]
         DiffusionSolver.step = step  # type: ignore[method-assign]
@@ -93,6 +107,93 @@ def new_change(solver: DirectLUSolver, kappa: np.ndarray, dt: float) -> Envelope
     return factor
 
 
+def parts(grid: Grid, maps: list[np.ndarray], steps: list[float], rounds: int) -> None:
+    """Median CPU time per change of each piece of the new path."""
+    solver = DirectLUSolver(grid)
+    pieces: dict[str, list[float]] = {}
+
+    def timed(name: str, start: float) -> None:
+        pieces.setdefault(name, []).append(time.process_time() - start)
+
+    for _ in range(rounds):
+        for kappa, dt in zip(maps, steps, strict=True):
+            start = time.process_time()
+            active_diffusion_matrix(grid, kappa, "harmonic", solver._faces)
+            timed("active_diffusion_matrix", start)
+            start = time.process_time()
+            solver.set_diffusivity(kappa)
+            timed("set_diffusivity (the assembly and its bookkeeping)", start)
+            start = time.process_time()
+            system = solver._system(dt)
+            timed("_system (V - dt K)", start)
+            start = time.process_time()
+            order, first, _ = rcm_envelope(system)
+            timed("rcm_envelope (SciPy's RCM, first columns)", start)
+            position = _inverse(order)
+            n = first.size
+            begin = np.zeros(n + 1, dtype=np.int64)
+            np.cumsum(np.arange(n) - first + 1, out=begin[1:])
+            start = time.process_time()
+            values, _ = _factor(system.indptr, system.indices, system.data, position, first, begin)
+            timed("_factor (four rows at a time)", start)
+            start = time.process_time()
+            _blocks(values, first, begin)
+            timed("_blocks", start)
+            start = time.process_time()
+            _factor_row_by_row(system.indptr, system.indices, system.data, position, first, begin)
+            timed("(the row-by-row factor, for comparison)", start)
+    for name, values_ in pieces.items():
+        print(f"  {name}: {1e3 * statistics.median(values_):.3f} ms")
+
+
+def in_run(runs: int = 5) -> None:
+    """CPU time per call of the map-change functions inside the main job (warm runs)."""
+    spent: dict[str, list[float]] = {}
+    originals = []
+
+    def wrap(owner: object, attribute: str, label: str) -> None:
+        function = getattr(owner, attribute)
+        originals.append((owner, attribute, function))
+
+        def timed(*args, **kwargs):  # type: ignore[no-untyped-def]
+            # this thread's CPU only: the run's output writer works in another thread
+            start = time.thread_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent.setdefault(label, []).append(time.thread_time() - start)
+
+        setattr(owner, attribute, timed)
+
+    wrap(indentation, "build_zones", "build_zones")
+    wrap(indentation, "diffusivity_map", "diffusivity_map")
+    wrap(DirectLUSolver, "set_diffusivity", "DirectLUSolver.set_diffusivity")
+    wrap(DirectLUSolver, "_prepare", "DirectLUSolver._prepare (system, order, factor)")
+    wrap(envelope.EnvelopeCholesky, "__init__", "  of which EnvelopeCholesky()")
+    load = os.getloadavg()
+    try:
+        for k in range(runs + 1):
+            out = os.path.join(tempfile.mkdtemp(), "run")
+            if k == 1:
+                spent.clear()  # the first run loads numba's caches
+            run("examples/indentation.toml", out, ["output.figures=false"], progress=False)
+            shutil.rmtree(os.path.dirname(out))
+    finally:
+        for owner, attribute, function in originals:
+            setattr(owner, attribute, function)
+    print(f"in the main job ({runs} warm runs), load {load} -> {os.getloadavg()}:")
+    change = 0.0
+    for label, calls in spent.items():
+        total = sum(calls) / len(calls) * len(calls) / len(spent["build_zones"])
+        if not label.startswith(" "):
+            change += total
+        print(
+            f"  {label}: {len(calls) / runs:.0f} calls per run, median "
+            f"{1e3 * statistics.median(calls):.3f} ms, {1e3 * total:.3f} ms per map change"
+        )
+    print(f"  per map change (the four functions, mean): {1e3 * change:.3f} ms")
+
+
 def main(rounds: int) -> None:
     logging.disable(logging.WARNING)
     grid, maps, steps = record_maps()
@@ -118,6 +219,9 @@ def main(rounds: int) -> None:
     for name, (median, best) in ms.items():
         print(f"{name}: {median:.3f} ms per change (median of {rounds}), min {best:.3f} ms")
     print(f"old / new: {ms['old'][0] / ms['new'][0]:.2f} (medians)")
+    print("new path, median per change:")
+    parts(grid, maps, steps, max(rounds // 4, 3))
+    in_run()
 
 
 if __name__ == "__main__":

@@ -58,12 +58,15 @@ def _transmissibilities(
     spacing: float,
     harmonic: bool,
 ) -> NDArray[np.float64]:
-    """``T[a, c]``: ``T_f`` of the face between flat cells ``c`` and ``c + strides[a]`` (0
-    where there is none, so also at ``c`` the last cell along axis ``a``: the face below
-    ``c`` is ``T[a, c - strides[a]]`` wherever ``c >= strides[a]``)."""
+    """``T`` of every face, ``(ndim, strides[0] + cells)``: ``T[a, strides[0] + c]`` is the
+    face between flat cells ``c`` and ``c + strides[a]`` (0 where there is none, so also
+    at ``c`` the last cell along ``a``), hence ``T[a, strides[0] + c - strides[a]]`` the face
+    below ``c`` for every cell (the leading ``strides[0]`` zeros stand for the faces below
+    the first layer)."""
     ndim = strides.size
     cells = diffusivity.size
-    out = np.zeros((ndim, cells))
+    offset = _U(strides[0])
+    out = np.zeros((ndim, strides[0] + cells))
     for a in range(ndim):
         area = areas[a]
         face_t = out[a]
@@ -81,7 +84,7 @@ def _transmissibilities(
                     face = 2.0 * lo * hi / (lo + hi)
                 else:
                     face = 0.5 * (lo + hi)
-                face_t[c] = area[c] * face / spacing
+                face_t[offset + c] = area[c] * face / spacing
     return out
 
 
@@ -96,16 +99,24 @@ def _assemble(
     """Restricted CSR arrays from the face transmissibilities ``t`` of
     :func:`_transmissibilities`; ``index_type`` only gives the dtype of ``indptr`` and
     ``indices``. Returns ``(index, indptr, indices, data, diagonal)``."""
-    ndim, cells = t.shape
+    ndim = strides.size
+    offset = _U(strides[0])
+    cells = _U(t.shape[1]) - offset
+    flat = t.ravel()
+    width = _U(t.shape[1])
+    # up[a] + c: the face of c towards +a; down[a] + c: towards -a (unsigned: no wrap-around)
+    up = np.empty(ndim, dtype=np.uint64)
+    down = np.empty(ndim, dtype=np.uint64)
+    for a in range(ndim):
+        up[a] = _U(a) * width + offset
+        down[a] = _U(a) * width + offset - _U(strides[a])
     new = np.empty(cells, dtype=np.int64)
     count = 0
     nnz = 0
     for c in range(cells):
         degree = 0
         for a in range(ndim):
-            degree += t[a, c] > 0.0
-            if c >= strides[a]:
-                degree += t[a, c - strides[a]] > 0.0
+            degree += (flat[up[a] + c] > 0.0) + (flat[down[a] + c] > 0.0)
         new[c] = count if degree else -1
         count += degree > 0
         nnz += degree + (degree > 0)
@@ -126,22 +137,22 @@ def _assemble(
         # that does not conduct subtracts 0, which changes no sum)
         s = 0.0
         for a in range(ndim):
-            s -= t[a, c]
-            if c >= strides[a]:
-                below = t[a, c - strides[a]]
-                s -= below
-                if below > 0.0:
-                    indices[p] = new[c - strides[a]]
-                    data[p] = below
-                    p += 1
+            s -= flat[up[a] + c]
+            below = flat[down[a] + c]
+            s -= below
+            if below > 0.0:
+                indices[p] = new[c - _U(strides[a])]
+                data[p] = below
+                p += 1
         diagonal[row] = p
         indices[p] = row
         data[p] = s
         p += 1
         for a in range(ndim - 1, -1, -1):
-            if t[a, c] > 0.0:
-                indices[p] = new[c + strides[a]]
-                data[p] = t[a, c]
+            above = flat[up[a] + c]
+            if above > 0.0:
+                indices[p] = new[c + _U(strides[a])]
+                data[p] = above
                 p += 1
         indptr[row + 1] = p
     return index, indptr, indices, data, diagonal
