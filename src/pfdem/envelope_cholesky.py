@@ -338,7 +338,7 @@ def rcm_envelope(
     """Reverse Cuthill-McKee order of a symmetric ``matrix``, the first column of each row in
     that order and Σ_i (i - f_i)², read from the unpermuted matrix (0.2 ms on Table 2's
     system, against 0.9 ms to build the permuted matrix and read it)."""
-    csr = sp.csr_matrix(matrix)
+    csr = matrix if isinstance(matrix, sp.csr_matrix) else sp.csr_matrix(matrix)
     order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
     first = _first_columns(csr.indptr, csr.indices, _inverse(order))
     return order, first, _work(first)
@@ -375,7 +375,7 @@ class EnvelopeCholesky:
         matrix: sp.spmatrix,
         ordered: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
     ) -> None:
-        csr = sp.csr_matrix(matrix)
+        csr = matrix if isinstance(matrix, sp.csr_matrix) else sp.csr_matrix(matrix)
         order, first = rcm_envelope(csr)[:2] if ordered is None else ordered
         n = first.size
         start = np.zeros(n + 1, dtype=np.int64)

@@ -72,6 +72,22 @@ def _shifted_matvec(
 
 
 @numba.njit(cache=True)
+def _shifted_data(
+    data: NDArray[np.float64],
+    scale: float,
+    positions: NDArray[np.intp],
+    diagonal: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``scale * data``, then ``diagonal[i]`` added at ``positions[i]`` (in one pass each)."""
+    out = np.empty(data.size)
+    for p in range(data.size):
+        out[p] = scale * data[p]
+    for i in range(positions.size):
+        out[positions[i]] += diagonal[i]
+    return out
+
+
+@numba.njit(cache=True)
 def reactive_right_hand_side(
     u: NDArray[np.float64],
     increment: NDArray[np.float64],
@@ -153,9 +169,11 @@ class ShiftedMatrix:
         )
 
     def tocsr(self) -> sp.csr_matrix:
-        """The sum as a CSR matrix with the pattern of ``base``."""
-        data = self.scale * np.asarray(self.base.data, dtype=np.float64)
-        data[self.positions] += self.diagonal
+        """The sum as a CSR matrix with the pattern of ``base`` (entry by entry
+        ``scale B_ij``, plus ``d_i`` on the diagonal)."""
+        data = _shifted_data(
+            np.asarray(self.base.data, dtype=np.float64), self.scale, self.positions, self.diagonal
+        )
         return sp.csr_matrix((data, self.base.indices, self.base.indptr), shape=self.shape)
 
 
