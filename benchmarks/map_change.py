@@ -12,11 +12,12 @@ to the solute solver and the step size of the step after it, then replays those 
 
 Prints the CPU time per change (``time.process_time``, median and minimum over the rounds),
 checks that both factors solve one right-hand side to the same bits, and the load average;
-then the new path's pieces (median per change) and, in the main job itself (four warm runs
-in this process, the last one counted), the CPU time of each map-change function per call.
-Run from the repository root:
+then the pieces of both paths (median per change) and, in the main job itself (five warm
+runs in this process), this thread's CPU time in each map-change function. Run from the
+repository root:
 
     PYTHONPATH=$PWD/src python benchmarks/map_change.py [ROUNDS]
+    PYTHONPATH=<src of any version> python benchmarks/map_change.py --in-run  # that part only
 """
 
 from __future__ import annotations
@@ -38,7 +39,6 @@ from pfdem.api import run
 from pfdem.diffusion import DiffusionSolver, DirectLUSolver
 import pfdem.envelope_cholesky as envelope
 import pfdem.scenarios.indentation.scenario as indentation
-from pfdem.active_matrix import active_diffusion_matrix
 from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     _blocks,
@@ -108,8 +108,11 @@ def new_change(solver: DirectLUSolver, kappa: np.ndarray, dt: float) -> Envelope
 
 
 def parts(grid: Grid, maps: list[np.ndarray], steps: list[float], rounds: int) -> None:
-    """Median CPU time per change of each piece of the new path."""
+    """Median CPU time per change of each piece of the old and the new path."""
+    from pfdem.active_matrix import active_diffusion_matrix
+
     solver = DirectLUSolver(grid)
+    volumes = grid.cell_volumes.ravel()
     pieces: dict[str, list[float]] = {}
 
     def timed(name: str, start: float) -> None:
@@ -118,30 +121,40 @@ def parts(grid: Grid, maps: list[np.ndarray], steps: list[float], rounds: int) -
     for _ in range(rounds):
         for kappa, dt in zip(maps, steps, strict=True):
             start = time.process_time()
+            matrix = diffusion_matrix(grid, kappa)
+            timed("old: diffusion_matrix (full grid)", start)
+            start = time.process_time()
+            index = np.flatnonzero(matrix.diagonal() != 0.0)
+            active = matrix[index][:, index].tocsr()
+            timed("old: restrict to the non-zero diagonal", start)
+            start = time.process_time()
+            (sp.diags(volumes[index]) - dt * active).tocsr()
+            timed("old: diags(V) - dt K", start)
+            start = time.process_time()
             active_diffusion_matrix(grid, kappa, "harmonic", solver._faces)
-            timed("active_diffusion_matrix", start)
+            timed("new: active_diffusion_matrix", start)
             start = time.process_time()
             solver.set_diffusivity(kappa)
-            timed("set_diffusivity (the assembly and its bookkeeping)", start)
+            timed("new: set_diffusivity (the assembly and its bookkeeping)", start)
             start = time.process_time()
             system = solver._system(dt)
-            timed("_system (V - dt K)", start)
+            timed("new: _system (V - dt K)", start)
             start = time.process_time()
             order, first, _ = rcm_envelope(system)
-            timed("rcm_envelope (SciPy's RCM, first columns)", start)
+            timed("both: rcm_envelope (SciPy's RCM, first columns)", start)
             position = _inverse(order)
             n = first.size
             begin = np.zeros(n + 1, dtype=np.int64)
             np.cumsum(np.arange(n) - first + 1, out=begin[1:])
             start = time.process_time()
+            _factor_row_by_row(system.indptr, system.indices, system.data, position, first, begin)
+            timed("old: the row-by-row factor", start)
+            start = time.process_time()
             values, _ = _factor(system.indptr, system.indices, system.data, position, first, begin)
-            timed("_factor (four rows at a time)", start)
+            timed("new: _factor (four rows at a time)", start)
             start = time.process_time()
             _blocks(values, first, begin)
-            timed("_blocks", start)
-            start = time.process_time()
-            _factor_row_by_row(system.indptr, system.indices, system.data, position, first, begin)
-            timed("(the row-by-row factor, for comparison)", start)
+            timed("both: _blocks", start)
     for name, values_ in pieces.items():
         print(f"  {name}: {1e3 * statistics.median(values_):.3f} ms")
 
@@ -219,10 +232,14 @@ def main(rounds: int) -> None:
     for name, (median, best) in ms.items():
         print(f"{name}: {median:.3f} ms per change (median of {rounds}), min {best:.3f} ms")
     print(f"old / new: {ms['old'][0] / ms['new'][0]:.2f} (medians)")
-    print("new path, median per change:")
+    print("pieces, median per change:")
     parts(grid, maps, steps, max(rounds // 4, 3))
     in_run()
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20)
+    if "--in-run" in sys.argv:  # this part alone also runs on older code (main)
+        logging.disable(logging.WARNING)
+        in_run()
+    else:
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 20)

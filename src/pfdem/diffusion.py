@@ -18,9 +18,13 @@ the solution or the balance but shrinks the system to the pore and film (about a
 cells on a packing-like map). Krylov solves run with OpenBLAS capped at one thread
 (:mod:`pfdem.blas_threads`): the vectors are too short to gain from threads.
 
-Factorisations (LU) and hierarchies (AMG) are built once per diffusivity map and time step and
-reused; a small cache keeps the last few step sizes so that an occasional shortened step
-(to land on an output time) does not throw the main factorisation away.
+The restricted ``K`` is assembled directly on the diffusive cells
+(:func:`pfdem.active_matrix.active_diffusion_matrix`, one compiled pass, the entries of
+``diffusion_matrix`` to the bit). Factorisations (LU) and hierarchies (AMG) are built once per
+diffusivity map and time step and reused (an envelope factor's order and envelope once per
+map: every step size's system has ``K``'s pattern); a small cache keeps the last few step
+sizes so that an occasional shortened step (to land on an output time) does not throw the
+main factorisation away.
 """
 
 from __future__ import annotations

@@ -7,6 +7,7 @@ stays inside the envelope of ``A``: row ``i`` of ``L`` is non-zero only in colum
 
     L_ij = (A_ij - Σ_{k = max(f_i, f_j)}^{j-1} L_ik L_jk) / L_jj,   L_ii = √(A_ii - Σ_k L_ik²),
 
+(four rows side by side, :func:`_factor`: the same terms in the same order, twice as fast)
 and solved by one forward (``L y = b``) and one backward (``Lᵀ x = y``) sweep, four rows at a
 time (:func:`_blocks`, :func:`_solve`: the row-by-row arithmetic in the same order, twice as
 fast: 88 against 184 µs on Table 2's system of 3 845 unknowns). The work is
