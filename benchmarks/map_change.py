@@ -29,16 +29,15 @@ import statistics
 import sys
 import tempfile
 import time
-
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
-from pfdem.api import run
-from pfdem.diffusion import DiffusionSolver, DirectLUSolver
 import pfdem.envelope_cholesky as envelope
 import pfdem.scenarios.indentation.scenario as indentation
+from pfdem.api import run
+from pfdem.diffusion import DiffusionSolver, DirectLUSolver
 from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     _blocks,
@@ -51,7 +50,7 @@ from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "unit"))
-from test_envelope_cholesky import _factor_row_by_row  # noqa: E402
+from test_envelope_cholesky import _factor_row_by_row
 
 
 def record_maps() -> tuple[Grid, list[np.ndarray], list[float]]:
