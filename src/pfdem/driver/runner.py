@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pfdem.config import Config, ConfigError, load_config
-from pfdem.driver.figure_step import FigureStep
+from pfdem.driver.figure_step import FigureStep, send_preview
 from pfdem.driver.preflight import check_config, check_steps
 from pfdem.driver.result import RunResult
 from pfdem.driver.resume_checks import (
@@ -183,8 +183,11 @@ def _run(
     fresh: bool,
     figures: FigureProcess | None,
 ) -> RunResult:
-    """Step, then start the figures while the last files are written
+    """Step (a fresh run's figures prepared meanwhile from its initial state, in the figure
+    process), then start the figures while the last files are written
     (:mod:`pfdem.driver.figure_step`); ``summary.json`` once every file is on disk."""
+    if figures is not None and fresh and config.output.figures:
+        send_preview(figures, scenario)  # the figures are built while the run steps
     with _existing_objects_frozen():
         try:
             sim.run(fresh=fresh, wait_for_files=False)

@@ -94,6 +94,12 @@ def record_from_memory(
     return RunRecord(scenario, encoded, series, first_snapshot, last_snapshot, frames)
 
 
+def preview_record(scenario: str, initial: Snapshot) -> RunRecord:
+    """What a run's figures can be built from when it starts (:mod:`pfdem.plots.prepared`):
+    its initial state as the first and last snapshot, no summary, no series yet."""
+    return RunRecord(scenario, {}, {}, initial, initial)
+
+
 def read_snapshot(path: Any) -> Snapshot:
     """A netCDF snapshot of ``fields/`` (written by :meth:`RunFolder.write_snapshot`)."""
     import netCDF4

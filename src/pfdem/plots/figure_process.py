@@ -7,11 +7,15 @@ before the run's own numba and scipy imports (:func:`start_early`, called by ``p
 the runner takes it with :func:`take_early`, or starts one itself); while the parent imports,
 builds the scenario and steps, the child imports matplotlib and draws a small figure into
 memory (fonts, the Agg canvas), then reads the scenario's name from its standard input
-(:meth:`FigureProcess.prepare`, once the parent has read the config), imports that scenario's
-figure module and waits. At the end of the run the parent sends it the run folder and the
-:class:`~pfdem.io.run_data.RunRecord` (pickled) and the child draws with the same
-:func:`~pfdem.plots.run_figures.draw_finished_run` as the parent would, so the figures are
-byte-identical. Where the parent's thread policy counts two usable cores at the hand-over
+(:meth:`FigureProcess.prepare`, once the parent has read the config) and imports that
+scenario's figure module. When a fresh run starts stepping the parent sends a preview, its
+initial state (:meth:`FigureProcess.preview`): the child builds the figures that can be built
+from it and draws them into memory (:mod:`pfdem.plots.prepared`) while the run steps. At the
+end of the run the parent sends it the run folder and the
+:class:`~pfdem.io.run_data.RunRecord` (pickled) and the child finishes the prepared figures
+and draws the others with the same functions as
+:func:`~pfdem.plots.run_figures.draw_finished_run`, so the figures are byte-identical to
+the parent's. Where the parent's thread policy counts two usable cores at the hand-over
 (:func:`~pfdem.thread_policy.usable_cores`; the parent only waits for files then) the child
 forks a second drawer and the two split the figures (:mod:`pfdem.plots.drawers`), else it
 draws them alone. The parent process never imports matplotlib.
@@ -19,11 +23,14 @@ draws them alone. The parent process never imports matplotlib.
 (the parent waits for the run's last files meanwhile); :meth:`FigureProcess.finish_drawing`
 waits for the figures.
 
-If the run stops before its end, :meth:`FigureProcess.close` closes the child's input: the
-child reads an end of file and exits without drawing (a child never told its scenario is
-killed: it has nothing to finish). The child ignores Ctrl-C (the parent handles it and closes
-the child). A failure in the child is raised in the parent as :class:`FigureProcessError`
-with the child's error output.
+The child's input after the scenario's line is a sequence of messages, each a line ``KIND
+SIZE`` and SIZE bytes of pickle: at most one ``preview`` (a record), then one ``draw`` (run
+folder, record, drawers). If the run stops before its end, :meth:`FigureProcess.close`
+closes the child's input: the child reads an end of file and exits without drawing; a child
+that was never told its scenario, or that was sent a preview (it may be building figures in
+memory), is killed: it has nothing to finish and has written nothing. The child ignores
+Ctrl-C (the parent handles it and closes the child). A failure in the child is raised in the
+parent as :class:`FigureProcessError` with the child's error output.
 """
 
 from __future__ import annotations
@@ -32,13 +39,14 @@ import gc
 import json
 import os
 import pickle
+import select
 import signal
 import subprocess
 import sys
 import threading
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING
+from typing import IO, TYPE_CHECKING
 
 if TYPE_CHECKING:  # not imported: pfdem run starts this process before numpy is imported
     from pfdem.io.run_data import RunRecord
@@ -49,6 +57,37 @@ none), so the child has one thread and may fork a second drawer (:mod:`pfdem.plo
 
 CLOSE_TIMEOUT_S = 10.0
 """How long :meth:`FigureProcess.close` waits for the child to exit before killing it."""
+
+PREVIEW, DRAW = "preview", "draw"
+"""The kinds of message on the child's input (see the module)."""
+
+
+def message(kind: str, payload: bytes) -> bytes:
+    """One message of the child's input: the line ``KIND SIZE``, then the payload."""
+    return f"{kind} {len(payload)}\n".encode() + payload
+
+
+def read_message(stream: IO[bytes]) -> tuple[str, bytes] | None:
+    """The next message of ``stream`` as (kind, payload); None at its end (also in the middle
+    of a message: the parent stopped). ``stream`` unbuffered (the child's ``stdin.buffer.raw``)
+    so that :func:`input_waiting` sees what has not been read."""
+    header = stream.readline()
+    if not header.endswith(b"\n"):
+        return None
+    kind, size = header.decode().split()
+    chunks, left = [], int(size)
+    while left > 0:
+        chunk = stream.read(left)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        left -= len(chunk)
+    return kind, b"".join(chunks)
+
+
+def input_waiting(stream: IO[bytes]) -> bool:
+    """Whether the unbuffered ``stream`` has something to read now (a message, or its end)."""
+    return bool(select.select([stream], [], [], 0)[0])
 
 
 class FigureProcessError(RuntimeError):
@@ -76,9 +115,13 @@ class FigureProcess:
         from pfdem.thread_policy import count_as_own
 
         count_as_own(self._child.pid)  # its imports are this run's work, not another's load
+        self._preview: _Writer | None = None
         self._drawing: _Exchange | None = None
         self.drawers = 0
         """How many processes drew the figures (1 or 2), once :meth:`finish_drawing` returned."""
+        self.prepared = 0
+        """How many figures were finished from their preparation (the others were drawn
+        afresh), once :meth:`finish_drawing` returned."""
         if scenario is not None:
             self.prepare(scenario)
 
@@ -92,6 +135,19 @@ class FigureProcess:
             self._child.stdin.flush()
         except BrokenPipeError:  # the child has died: draw() reports its error output
             pass
+
+    def preview(self, record: RunRecord) -> None:
+        """Send the child a preview of the run (its initial state,
+        :func:`~pfdem.io.run_data.preview_record`) to prepare the figures from while the run
+        steps (:mod:`pfdem.plots.prepared`). From a thread: returns at once (the child may
+        still be importing). Once, after :meth:`prepare` and before :meth:`start_drawing`."""
+        child = self._child
+        if child is None or child.stdin is None or self.scenario is None:
+            raise FigureProcessError("the figure process cannot take a preview now")
+        if self._preview is not None:
+            raise FigureProcessError("the figure process has a preview already")
+        payload = pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL)
+        self._preview = _Writer(child.stdin, message(PREVIEW, payload))
 
     def draw(
         self, run_dir: str | Path, record: RunRecord | None, drawers: int | None = None
@@ -117,7 +173,8 @@ class FigureProcess:
 
             drawers = 2 if usable_cores() >= 2 else 1
         payload = pickle.dumps((str(run_dir), record, drawers), protocol=pickle.HIGHEST_PROTOCOL)
-        self._drawing = _Exchange(child, payload)
+        preview, self._preview = self._preview, None
+        self._drawing = _Exchange(child, message(DRAW, payload), after=preview)
 
     def finish_drawing(self) -> list[Path]:
         """Wait for the figures that :meth:`start_drawing` asked for; returns the files."""
@@ -140,6 +197,7 @@ class FigureProcess:
             sys.stderr.write(err.decode(errors="replace"))
         result = json.loads(out.decode())
         self.drawers = int(result["drawers"])
+        self.prepared = int(result["prepared"])
         return [Path(p) for p in result["written"]]
 
     def close(self) -> None:
@@ -149,10 +207,13 @@ class FigureProcess:
         if exchange is not None:
             exchange.stop()
         child, self._child = self._child, None
+        preview, self._preview = self._preview, None
         if child is None:
             return
-        if self.scenario is None:  # still importing, nothing to finish: no need to wait
+        if self.scenario is None or preview is not None:  # nothing to finish: no need to wait
             child.kill()
+            if preview is not None:
+                preview.join()  # its write fails once the child is gone
             child.communicate()
             return
         try:
@@ -173,12 +234,37 @@ class FigureProcess:
         self.close()
 
 
-class _Exchange:
-    """``child.communicate(payload)`` in a thread: the payload written, the output read."""
+class _Writer:
+    """``stream.write(data)`` in a thread (the reader may not read yet); a closed reader ends
+    it quietly (the child died: the drawing reports its error output)."""
 
-    def __init__(self, child: subprocess.Popen[bytes], payload: bytes) -> None:
+    def __init__(self, stream: IO[bytes], data: bytes) -> None:
+        self._stream = stream
+        self._data = data
+        self._thread = threading.Thread(target=self._write, name="pfdem-preview", daemon=True)
+        self._thread.start()
+
+    def _write(self) -> None:
+        try:
+            self._stream.write(self._data)
+            self._stream.flush()
+        except (OSError, ValueError):
+            pass
+
+    def join(self) -> None:
+        self._thread.join()
+
+
+class _Exchange:
+    """``child.communicate(payload)`` in a thread, once the write ``after`` (a preview) is
+    done: the payload written, the output read."""
+
+    def __init__(
+        self, child: subprocess.Popen[bytes], payload: bytes, after: _Writer | None = None
+    ) -> None:
         self.child = child
         self._payload = payload
+        self._after = after
         self._output: tuple[bytes, bytes] | None = None
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._talk, name="pfdem-figures", daemon=True)
@@ -186,6 +272,8 @@ class _Exchange:
 
     def _talk(self) -> None:
         try:
+            if self._after is not None:
+                self._after.join()
             self._output = self.child.communicate(self._payload)
         except BaseException as exc:  # raised in the caller by result()
             self._error = exc
@@ -226,26 +314,40 @@ def _warm_up() -> None:
 
 
 def main() -> int:
-    """Child side: import matplotlib, read the scenario, import its figure module, wait for
-    the run, draw it."""
+    """Child side: import matplotlib, read the scenario, import its figure module, prepare
+    the figures from the preview if one comes, wait for the run, draw it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     import_figure_modules()
     from pfdem.plots.drawers import draw_in_two
+    from pfdem.plots.prepared import DrawOne, prepare_figures
     from pfdem.plots.run_figures import figure_module
 
     _warm_up()
-    scenario = sys.stdin.buffer.readline().decode().strip()
+    # unbuffered: nothing is read ahead that input_waiting would miss
+    stdin = open(sys.stdin.fileno(), "rb", buffering=0, closefd=False)  # noqa: SIM115
+    scenario = stdin.readline().decode().strip()
     if not scenario:  # closed before the run was set up
         return 0
-    figure_module(scenario)
-    data = sys.stdin.buffer.read()
-    if not data:  # the run stopped before its end
+    module = figure_module(scenario)
+    prepared: dict[int, DrawOne] = {}
+    while True:
+        received = read_message(stdin)
+        if received is None:  # the run stopped before its end
+            return 0
+        kind, data = received
+        if kind == PREVIEW:
+            figures, preview = getattr(module, "FIGURES", ()), pickle.loads(data)
+            prepared = prepare_figures(figures, preview, lambda: input_waiting(stdin))
+            gc.freeze()  # the figures live to the end: no collection goes over them again
+            continue
+        if kind != DRAW:
+            raise FigureProcessError(f"unknown message {kind!r} on the figure process's input")
+        run_dir, record, drawers = pickle.loads(data)
+        written, drawers = draw_in_two(run_dir, record, drawers, prepared)
+        used = len(prepared) if record is not None else 0
+        result = {"written": [str(p) for p in written], "drawers": drawers, "prepared": used}
+        sys.stdout.write(json.dumps(result))
         return 0
-    run_dir, record, drawers = pickle.loads(data)
-    written, drawers = draw_in_two(run_dir, record, drawers)
-    sys.stdout.write(json.dumps({"written": [str(p) for p in written], "drawers": drawers}))
-    gc.freeze()  # the exit frees by reference count, no collection over matplotlib's objects
-    return 0
 
 
 _early: FigureProcess | None = None
@@ -274,5 +376,14 @@ def take_early() -> FigureProcess | None:
     return early
 
 
+def exit_now(code: int) -> None:
+    """Flush the output and end the process without the interpreter's teardown: freeing
+    matplotlib's objects one by one took ~25 ms that the run waited for (its files are
+    closed, nothing else is left to do)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_now(main())  # an exception in main() exits the usual way, with its traceback

@@ -1,7 +1,10 @@
 """Shared matplotlib set-up: headless backend, readable publication style, atomic saving.
 
 Figures are :class:`~matplotlib.figure.Figure` objects made without pyplot (no global figure
-manager to close, and pyplot's import, a third of matplotlib's, stays off the run path).
+manager to close, and pyplot's import, a third of matplotlib's, stays off the run path). A
+figure built early and drawn once into memory (:func:`predraw`, :mod:`pfdem.plots.prepared`)
+gets an Agg canvas of its own: its renderer, and the text layouts cached for it, then last
+to the draw that saves it.
 """
 
 from __future__ import annotations
@@ -10,11 +13,12 @@ import contextlib
 import contextvars
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, cast
 
 import matplotlib
 
 matplotlib.use("Agg")
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from pfdem.io.atomic import atomic_path
@@ -76,6 +80,26 @@ def new_figure(
             fig.subplots_adjust(**margins)
         axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
+
+
+class _Discard:
+    """A file that forgets what is written to it."""
+
+    def write(self, data: Any) -> int:
+        return len(data)
+
+    def seek(self, offset: int, whence: int = 0) -> int:  # marks a file object for matplotlib
+        return 0
+
+
+def predraw(fig: Figure) -> None:
+    """Draw ``fig`` as :func:`save` does (style, resolution, canvas) into memory, without a
+    file and without the banner of :func:`figure_note`: the canvas keeps its renderer and
+    text layouts, and the axes their tick objects, for the draw that saves the figure."""
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)  # its own: savefig then draws on it, not on a temporary one
+    with matplotlib.rc_context(STYLE):
+        fig.savefig(cast(IO[bytes], _Discard()), format="rgba")
 
 
 def save(fig: Figure, path: Path) -> Path:

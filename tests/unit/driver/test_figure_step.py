@@ -65,13 +65,29 @@ def test_the_figure_process_gets_the_run_before_the_last_files_are_written(tmp_p
         events.append("figures on disk")
         return finish(self)
 
+    preview = FigureProcess.preview
+
+    def previewed(self, record):  # type: ignore[no-untyped-def]
+        assert record.first_snapshot is record.last_snapshot and record.first_snapshot.time_s == 0
+        assert not record.summary and not record.series  # the run has not stepped yet
+        events.append("preview")
+        preview(self, record)
+
+    monkeypatch.setattr(FigureProcess, "preview", previewed)
     monkeypatch.setattr(FigureProcess, "start_drawing", started)
     monkeypatch.setattr(FigureProcess, "finish_drawing", finished)
     monkeypatch.setattr(runner, "usable_cores", lambda: 2)
     pfdem.run(EXAMPLE, out, SHORT, figures_in_child=True)
-    assert events == ["handed over", "files waited for", "files on disk", "figures on disk"]
+    assert events == [
+        "preview",
+        "handed over",
+        "files waited for",
+        "files on disk",
+        "figures on disk",
+    ]
     meta = json.loads((out / "meta.json").read_text())
     assert meta["figures_drawn_by"] == "child process"
+    assert meta["figures_prepared"] == 0  # planar_front lists no FIGURES: drawn afresh
     assert sorted(p.name for p in (out / "figures").iterdir())
 
 

@@ -10,6 +10,7 @@ import os
 import pickle
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -17,7 +18,7 @@ import pytest
 import pfdem
 import pfdem.plots.figure_process as figure_process
 import pfdem.thread_policy as thread_policy
-from pfdem.io.run_data import read_run_record
+from pfdem.io.run_data import preview_record, read_run_record
 from pfdem.io.run_folder import RunFolder
 from pfdem.plots.drawers import split_by_time
 from pfdem.plots.figure_process import CHILD_ENVIRONMENT, FigureProcess, FigureProcessError
@@ -40,7 +41,7 @@ from pathlib import Path
 from pfdem.plots.figure_process import _warm_up, import_figure_modules
 import_figure_modules()
 _warm_up()
-from pfdem.io.run_data import read_run_record
+from pfdem.io.run_data import preview_record, read_run_record
 from pfdem.io.run_folder import RunFolder
 from pfdem.plots.drawers import draw_in_two
 record = read_run_record(RunFolder(Path(sys.argv[1])), None)
@@ -127,6 +128,71 @@ def test_the_figure_process_draws_in_two_the_files_of_one(run_dir: Path, tmp_pat
     _assert_same_files(run_dir, tmp_path)
 
 
+def _wait_until_idle(process: FigureProcess, quiet_s: float = 0.3) -> None:
+    """Until the child has read its preview and used no CPU for ``quiet_s`` (it waits for the
+    record: its figures are prepared); from /proc (Linux)."""
+    assert process._preview is not None and process._child is not None
+    process._preview.join()
+    stat, last, since = Path(f"/proc/{process._child.pid}/stat"), -1, time.monotonic()
+    deadline = since + 60.0
+    while time.monotonic() < deadline:
+        fields = stat.read_text().rsplit(")", 1)[1].split()
+        cpu = int(fields[11]) + int(fields[12])
+        if cpu != last:
+            last, since = cpu, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.05)
+    raise AssertionError("the figure process did not settle")
+
+
+@LINUX_ONLY
+def test_from_a_preview_the_figure_process_finishes_the_files_of_one(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    record = read_run_record(RunFolder(run_dir), None)
+    process = FigureProcess("indentation")
+    process.preview(preview_record("indentation", record.first_snapshot))
+    with pytest.raises(FigureProcessError, match="has a preview already"):
+        process.preview(preview_record("indentation", record.first_snapshot))
+    _wait_until_idle(process)  # else the record may come first: figures drawn afresh
+    written = process.draw(tmp_path, record, drawers=2)
+    assert [p.name for p in written] == NAMES
+    assert process.prepared == len(NAMES) and process.drawers == 2
+    _assert_same_files(run_dir, tmp_path)
+
+
+def test_a_record_coming_with_the_preview_is_drawn_afresh(run_dir: Path, tmp_path: Path) -> None:
+    record = read_run_record(RunFolder(run_dir), None)
+    process = FigureProcess("indentation")
+    process.preview(preview_record("indentation", record.first_snapshot))
+    written = process.draw(tmp_path, record, drawers=1)  # at once, behind the preview
+    assert [p.name for p in written] == NAMES and process.prepared < len(NAMES)
+    _assert_same_files(run_dir, tmp_path)
+
+
+def test_a_child_sent_a_preview_is_stopped_without_drawing(run_dir: Path) -> None:
+    record = read_run_record(RunFolder(run_dir), None)
+    process = FigureProcess("indentation")
+    child = process._child
+    process.preview(preview_record("indentation", record.first_snapshot))
+    process.close()  # the run stopped: the child may still be building the figures
+    assert child is not None and child.returncode is not None
+    with pytest.raises(FigureProcessError, match="already been used or closed"):
+        process.draw(run_dir, record)
+
+
+def test_a_child_failing_after_its_preview_raises_with_its_error(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    record = read_run_record(RunFolder(run_dir), None)
+    process = FigureProcess("indentation")
+    process.preview(preview_record("indentation", record.first_snapshot))
+    missing = tmp_path / "no_such_run"  # no record: the child reads the folder, which is absent
+    with pytest.raises(FigureProcessError, match=r"exited with status 1:(.|\n)*no_such_run"):
+        process.draw(missing, None)
+
+
 @LINUX_ONLY
 def test_a_failing_figure_of_the_second_drawer_reaches_the_run(run_dir: Path, tmp_path) -> None:
     record = read_run_record(RunFolder(run_dir), None)
@@ -149,7 +215,10 @@ def test_the_parent_asks_for_two_drawers_only_with_two_usable_cores(
     payloads: list[bytes] = []
 
     class Kept:
-        def __init__(self, child: subprocess.Popen[bytes], payload: bytes) -> None:
+        def __init__(
+            self, child: subprocess.Popen[bytes], payload: bytes, after: object = None
+        ) -> None:
+            assert after is None  # no preview was sent
             payloads.append(payload)
             child.kill()
             child.wait()
@@ -157,5 +226,7 @@ def test_the_parent_asks_for_two_drawers_only_with_two_usable_cores(
     monkeypatch.setattr(thread_policy, "usable_cores", lambda: cores)
     monkeypatch.setattr(figure_process, "_Exchange", Kept)
     FigureProcess("indentation").start_drawing(tmp_path, None)
-    run, record, drawers = pickle.loads(payloads[0])
+    header, payload = payloads[0].split(b"\n", 1)
+    assert header == f"draw {len(payload)}".encode()
+    run, record, drawers = pickle.loads(payload)
     assert (run, record, drawers) == (str(tmp_path), None, cores)

@@ -4,6 +4,7 @@ failure reaches the parent with its error."""
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -14,7 +15,7 @@ import pfdem
 import pfdem.driver.runner as runner
 import pfdem.plots.run_figures as run_figures
 from conftest import PLANAR_FRONT, PLANAR_FRONT_SHORT
-from pfdem.plots.figure_process import FigureProcess, FigureProcessError
+from pfdem.plots.figure_process import FigureProcess, FigureProcessError, message, read_message
 
 EXAMPLE, SHORT = PLANAR_FRONT, PLANAR_FRONT_SHORT
 
@@ -41,6 +42,15 @@ def test_without_a_free_core_the_run_draws_its_figures_itself(tmp_path, monkeypa
     out = pfdem.run(EXAMPLE, tmp_path / "run", SHORT, figures_in_child=True).out_dir
     assert json.loads((out / "meta.json").read_text())["figures_drawn_by"] == "run process"
     assert sorted((out / "figures").iterdir())
+
+
+def test_a_message_cut_short_reads_as_the_end_of_the_input():
+    stream = io.BytesIO(message("preview", b"abc") + message("draw", b"") + b"draw 10\nxyz")
+    assert read_message(stream) == ("preview", b"abc")
+    assert read_message(stream) == ("draw", b"")
+    assert read_message(stream) is None  # 3 of 10 bytes: the parent stopped writing
+    assert read_message(io.BytesIO(b"draw 1")) is None  # the header cut short
+    assert read_message(io.BytesIO(b"")) is None
 
 
 def test_a_closed_child_exits_without_drawing():

@@ -1,0 +1,121 @@
+"""Figures built before the run ends: from a preview of the run, finished with its record.
+
+Most of a figure's drawing time does not depend on the run's results: the figure, its axes
+and colour bars, their labels and tick objects, the fonts' text layouts (cached by the
+figure's own Agg canvas, :func:`pfdem.plots.style.predraw`). The figure process
+(:mod:`pfdem.plots.figure_process`) gets a *preview* of the run when it starts: a
+:class:`~pfdem.io.run_data.RunRecord` holding the initial state as its first and last
+snapshot (:func:`pfdem.io.run_data.preview_record`: empty summary and series). While the run
+steps it builds each figure that can be prepared and draws it once into memory; at the end
+it applies the final record (data, colour limits, labels, legends) and saves. That leaves
+only what changed to draw: the fields map of the main job takes a third less.
+
+A figure module lists its figures as ``FIGURES``, one :class:`FigureSpec` each, in the order its
+``draw`` writes them. A figure with ``prepare`` (``prepare(preview) -> finish``, ``finish
+(record, out) -> Path``) is prepared; the others are drawn as they are without a preview.
+A prepared figure is finished to the same pixels as ``draw`` on the same record (tested in
+``tests/unit/plots/test_prepared_figures.py``); ``finish`` draws afresh what it cannot
+update (another grid).
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from pfdem.plots.style import predraw, save
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from pfdem.io.run_data import RunRecord
+
+DrawOne = Callable[["RunRecord", Path], Path]
+"""Draws one figure of a record into a folder; returns the file."""
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One entry of a figure module's ``FIGURES``."""
+
+    draw: DrawOne
+    """Draws the figure from a record alone."""
+    seconds: float
+    """Its measured draw time [s] (balances two drawers, :mod:`pfdem.plots.drawers`)."""
+    prepare: Callable[[RunRecord], DrawOne] | None = None
+    """Builds the figure from a preview and draws it into memory; returns its ``finish``."""
+    finish_seconds: float | None = None
+    """The measured time of ``finish`` once prepared [s] (``seconds`` when None)."""
+
+
+def prepare_figures(
+    figures: Sequence[FigureSpec], preview: RunRecord, stop: Callable[[], bool] = lambda: False
+) -> dict[int, DrawOne]:
+    """``finish`` of each figure that has ``prepare``, by index, the figure that saves the
+    most time first; before each, ``stop()`` (the record has come: the rest is drawn afresh,
+    no later than by waiting for their preparation). A figure whose preparation fails is
+    drawn afresh at the end; its traceback goes to the error output (the run shows it),
+    since a failure here is a bug of the figure, not of the run."""
+    prepared: dict[int, DrawOne] = {}
+    for index in sorted(range(len(figures)), key=lambda i: -_saved_seconds(figures[i])):
+        figure = figures[index]
+        if figure.prepare is None:
+            continue
+        if stop():
+            break
+        try:
+            prepared[index] = figure.prepare(preview)
+        except Exception:
+            sys.stderr.write(f"preparing {figure.draw.__name__} from the preview failed:\n")
+            traceback.print_exc()
+    return prepared
+
+
+def _saved_seconds(figure: FigureSpec) -> float:
+    """How much sooner the figure is drawn once prepared [s]."""
+    if figure.prepare is None or figure.finish_seconds is None:
+        return 0.0
+    return figure.seconds - figure.finish_seconds
+
+
+def drawing_functions(
+    figures: Sequence[FigureSpec], prepared: Mapping[int, DrawOne]
+) -> list[tuple[DrawOne, float]]:
+    """For each figure, what draws it now (its ``finish`` when prepared, else ``draw``) and
+    how long that takes [s]."""
+    chosen: list[tuple[DrawOne, float]] = []
+    for index, figure in enumerate(figures):
+        finish = prepared.get(index)
+        if finish is None:
+            chosen.append((figure.draw, figure.seconds))
+        else:
+            seconds = figure.seconds if figure.finish_seconds is None else figure.finish_seconds
+            chosen.append((finish, seconds))
+    return chosen
+
+
+def finished_once(
+    fig: Figure, fill: Callable[[RunRecord], bool], name: str, draw: DrawOne
+) -> DrawOne:
+    """The ``finish`` of a figure built from a preview: draws ``fig`` into memory now
+    (:func:`~pfdem.plots.style.predraw`); ``finish(record, out)`` then calls ``fill(record)``
+    (puts the record's data, limits and labels on the figure; False when it cannot: the
+    figure is then drawn afresh with ``draw``) and saves ``fig`` as ``out/name``. Once only:
+    the figure holds the record's data afterwards."""
+    predraw(fig)
+    used = False
+
+    def finish(record: RunRecord, out: Path) -> Path:
+        nonlocal used
+        if used:
+            raise RuntimeError(f"the prepared {name} has already been finished")
+        used = True
+        if not fill(record):
+            return draw(record, out)
+        return save(fig, out / name)
+
+    return finish
