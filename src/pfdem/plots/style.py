@@ -18,10 +18,13 @@ from typing import IO, Any, cast
 import matplotlib
 
 matplotlib.use("Agg")
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
 from pfdem.io.atomic import atomic_path
+from pfdem.plots.png import png_bytes
 
 STYLE = {
     "figure.dpi": 120,
@@ -37,7 +40,8 @@ STYLE = {
 PNG_COMPRESS_LEVEL = 1
 """zlib level of the PNG files (lossless at any level: the same pixels). Pillow's default, 6,
 spent 0.06 s of CPU of the main job's 0.65 s of figures for files 15-30 % smaller
-(docs/performance.md, "Start-up and figures of the main job")."""
+(docs/performance.md, "Start-up and figures of the main job"); the rows' filter is
+:mod:`pfdem.plots.png`'s."""
 
 NOTE_ROOM = 0.08
 """Fraction of a fixed-layout figure's height given up to the banner of :func:`figure_note`."""
@@ -82,14 +86,27 @@ def new_figure(
     return fig, axes
 
 
-class _Discard:
-    """A file that forgets what is written to it."""
+class _Capture:
+    """A file that keeps (a view of) the last thing written to it: the RGBA buffer that
+    matplotlib's ``rgba`` format writes."""
+
+    def __init__(self) -> None:
+        self.data: Any = None
 
     def write(self, data: Any) -> int:
+        self.data = data
         return len(data)
 
     def seek(self, offset: int, whence: int = 0) -> int:  # marks a file object for matplotlib
         return 0
+
+
+def _render(fig: Figure) -> NDArray[np.uint8]:
+    """``fig`` drawn as ``savefig`` draws it (style, resolution, canvas): its RGBA pixels."""
+    sink = _Capture()
+    with matplotlib.rc_context(STYLE):
+        fig.savefig(cast(IO[bytes], sink), format="rgba")
+    return np.asarray(sink.data)
 
 
 def predraw(fig: Figure) -> None:
@@ -98,11 +115,14 @@ def predraw(fig: Figure) -> None:
     text layouts, and the axes their tick objects, for the draw that saves the figure."""
     if not isinstance(fig.canvas, FigureCanvasAgg):
         FigureCanvasAgg(fig)  # its own: savefig then draws on it, not on a temporary one
-    with matplotlib.rc_context(STYLE):
-        fig.savefig(cast(IO[bytes], _Discard()), format="rgba")
+    _render(fig)
 
 
 def save(fig: Figure, path: Path) -> Path:
+    """Save ``fig`` as ``path`` (its suffix the format; atomically), with the banner of
+    :func:`figure_note` where one is set. A PNG is encoded by :func:`pfdem.plots.png.png_bytes`
+    from the pixels matplotlib renders for it (the same image as ``savefig``'s file, in a
+    third of the encoding time); other formats by ``savefig``."""
     note = _NOTE.get()
     if note:
         title = fig.get_suptitle()
@@ -110,9 +130,14 @@ def save(fig: Figure, path: Path) -> Path:
         if fig.get_layout_engine() is None:  # a fixed layout: make room for the banner
             fig.subplots_adjust(top=fig.subplotpars.top - NOTE_ROOM)
     fmt = path.suffix.lstrip(".")
-    options: dict[str, Any] = {}
     if fmt == "png":
-        options["pil_kwargs"] = {"compress_level": PNG_COMPRESS_LEVEL}
+        pixels = _render(fig)
+        dpi = STYLE["savefig.dpi"]
+        software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+        data = png_bytes(pixels, dpi, {"Software": software}, PNG_COMPRESS_LEVEL)
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(data)
+        return path
     with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, **options)
+        fig.savefig(tmp, format=fmt)
     return path
