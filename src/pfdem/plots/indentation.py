@@ -232,17 +232,17 @@ def _prepare_fields(preview: RunRecord) -> DrawOne:
 
 
 FIGURES = (
-    FigureSpec(_displacement, 0.10, _prepare_displacement, 0.065),
-    FigureSpec(_saturation, 0.11, _prepare_saturation, 0.07),
-    FigureSpec(_fields, 0.53, _prepare_fields, 0.22),
+    FigureSpec(_displacement, 0.10, _prepare_displacement, 0.06),
+    FigureSpec(_saturation, 0.11, _prepare_saturation, 0.065),
+    FigureSpec(_fields, 0.53, _prepare_fields, 0.21),
 )
 """The figures in the order :func:`draw` writes them, each with its draw time [s] and, once
 prepared, its finish time [s], for :func:`pfdem.plots.drawers.split_by_time` and
 :func:`pfdem.plots.prepared.prepare_figures`: CPU time of each function's first call on the
 main job's record after the figure process's warm-up, 3 fresh processes, load 3.3 (0.10-0.11,
 0.11-0.12, 0.50-0.57 s; docs/performance.md, "Two figure drawers"); finish after
-``prepare_figures`` on the record's first snapshot, 3 fresh processes, load 1.3-1.4
-(0.063-0.068, 0.070-0.084, 0.217-0.267 s; "Fifth pass")."""
+``prepare_figures`` on the record's first snapshot, 3 fresh processes, load 2.3-2.5
+(0.055-0.062, 0.059-0.066, 0.205-0.211 s; "Fifth pass")."""
 
 
 def draw(record: RunRecord, out: Path) -> list[Path]:
