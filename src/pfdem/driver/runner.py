@@ -186,10 +186,10 @@ def _run(
     """Step (a fresh run's figures prepared meanwhile from its initial state, in the figure
     process), then start the figures while the last files are written
     (:mod:`pfdem.driver.figure_step`); ``summary.json`` once every file is on disk."""
-    if figures is not None and fresh and config.output.figures:
-        send_preview(figures, scenario)  # the figures are built while the run steps
     with _existing_objects_frozen():
         try:
+            if figures is not None and fresh and config.output.figures:
+                send_preview(figures, scenario)  # the figures are built while the run steps
             sim.run(fresh=fresh, wait_for_files=False)
             try:
                 summary = _summary(scenario, sim)
