@@ -8,7 +8,8 @@ figure's own Agg canvas, :func:`pfdem.plots.style.predraw`). The figure process
 snapshot (:func:`pfdem.io.run_data.preview_record`: empty summary and series). While the run
 steps it builds each figure that can be prepared and draws it once into memory; at the end
 it applies the final record (data, colour limits, labels, legends) and saves. That leaves
-only what changed to draw: the fields map of the main job takes a third less.
+only what changed to draw: the main job's fields map is finished in 0.21 s of CPU against
+0.50-0.57 s for a fresh draw (docs/performance.md, "Fifth pass").
 
 A figure module lists its figures as ``FIGURES``, one :class:`FigureSpec` each, in the order its
 ``draw`` writes them. A figure with ``prepare`` (``prepare(preview) -> finish``, ``finish
