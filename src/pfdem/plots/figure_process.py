@@ -69,8 +69,8 @@ def message(kind: str, payload: bytes) -> bytes:
 
 def read_message(stream: IO[bytes]) -> tuple[str, bytes] | None:
     """The next message of ``stream`` as (kind, payload); None at its end (also in the middle
-    of a message: the parent stopped). ``stream`` unbuffered (the child's ``stdin.buffer.raw``)
-    so that :func:`input_waiting` sees what has not been read."""
+    of a message: the parent stopped). ``stream`` unbuffered (the child's standard input,
+    opened with ``buffering=0``) so that :func:`input_waiting` sees what has not been read."""
     header = stream.readline()
     if not header.endswith(b"\n"):
         return None
