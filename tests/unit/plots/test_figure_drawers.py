@@ -128,7 +128,7 @@ def test_the_figure_process_draws_in_two_the_files_of_one(run_dir: Path, tmp_pat
     _assert_same_files(run_dir, tmp_path)
 
 
-def _wait_until_idle(process: FigureProcess, quiet_s: float = 0.3) -> None:
+def _wait_until_idle(process: FigureProcess, quiet_s: float = 0.5) -> None:
     """Until the child has read its preview and used no CPU for ``quiet_s`` (it waits for the
     record: its figures are prepared); from /proc (Linux)."""
     assert process._preview is not None and process._child is not None
