@@ -250,8 +250,18 @@ class PhaseFieldModel(StepSizeRules):
         return self._rate
 
     def conserved_mass(self) -> float:
-        """∫(c + β Σ_j η_j) dV (internal units)."""
-        return self.grid.integrate(self.c + self.params.beta * self.eta.sum(axis=0))
+        """∫(c + β Σ_j η_j) dV (internal units); one compiled pass
+        (:func:`pfdem.phasefield.kernels.conserved_mass`, NumPy's value to the last bit) for
+        the usual C-contiguous float arrays."""
+        c, eta, volumes = self.c, self.eta, self.grid.cell_volumes
+        if (
+            eta.shape[0]
+            and c.dtype == eta.dtype == np.float64
+            and c.flags.c_contiguous
+            and eta.flags.c_contiguous
+        ):
+            return float(kernels.conserved_mass(c, eta, self.params.beta, volumes))
+        return self.grid.integrate(c + self.params.beta * eta.sum(axis=0))
 
     # -- stepping ---------------------------------------------------------------------------
     @property

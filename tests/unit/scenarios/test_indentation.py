@@ -101,6 +101,20 @@ def test_compiled_bookkeeping_matches_the_array_versions(examples_dir):
     scenario.after_step()
     assert scenario.sat_well_now == pytest.approx(scenario.well_saturation(), rel=1e-12)
     assert scenario.sat_film_now == pytest.approx(scenario.film_saturation(), rel=1e-12)
+    # the series row's measures: NumPy's values to the last bit (series.csv unchanged)
+    radius = scenario.cells.radius
+    volumes = scenario.grid.cell_volumes
+    under = scenario.front[:radius]
+    height, crossing_mean, roughness = scenario._front_measures()
+    assert height == float(np.sum((eta[:radius] * volumes[:radius]).ravel())) / float(
+        volumes[:radius, 0].sum()
+    )
+    assert crossing_mean == float(np.nanmean(under))
+    assert roughness == float(np.nanstd(under))
+    beta = model.params.beta
+    assert model.conserved_mass() == float(
+        np.sum((model.c + beta * model.eta.sum(axis=0)) * volumes)
+    )
 
 
 def test_front_positions_compiled_edge_columns():

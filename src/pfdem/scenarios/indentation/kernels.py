@@ -13,6 +13,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from pfdem.reductions import nan_mean_std, pairwise_sum
+
 
 @numba.njit(cache=True)
 def activity_with_control(
@@ -133,3 +135,20 @@ def lowest_front(front: NDArray[np.float64], radius: int) -> float:
         if z < lowest or (np.isnan(lowest) and not np.isnan(z)):
             lowest = z
     return lowest
+
+
+@numba.njit(cache=True)
+def front_measures(
+    eta: NDArray[np.float64],
+    volumes: NDArray[np.float64],
+    front: NDArray[np.float64],
+    radius: int,
+) -> tuple[float, float, float]:
+    """``(∫_{r<d/2} η dV, nanmean, nanstd)`` of the first ``radius`` columns: the solid
+    volume under the indenter (``np.sum(eta[:radius] * volumes[:radius])``) and the mean and
+    spread of their front crossings, each the NumPy value to the last bit
+    (:mod:`pfdem.reductions`) in one call instead of four NumPy reductions (~80 µs a series
+    row)."""
+    solid = pairwise_sum(eta[:radius] * volumes[:radius])
+    mean, spread = nan_mean_std(front[:radius])
+    return solid, mean, spread

@@ -36,6 +36,7 @@ from pfdem.scenarios.indentation.config import IndentationSection
 from pfdem.scenarios.indentation.kernels import (
     activity_with_control,
     film_start_update,
+    front_measures,
     lowest_front,
     saturations,
 )
@@ -243,11 +244,18 @@ class Indentation(Scenario):
     # -- measures ---------------------------------------------------------------------------
     def front_height(self) -> float:
         """Mean solid height under the indenter, ∫_{r<d/2} η dV / A (internal length)."""
-        # the columns under the indenter are the first ``radius`` rows of the arrays: the same
-        # entries in the same (C) order as a boolean mask selects them, without the mask
+        return self._front_measures()[0]
+
+    def _front_measures(self) -> tuple[float, float, float]:
+        """(front height, mean and spread of the crossings under the indenter), internal
+        length; one compiled call (:func:`~pfdem.scenarios.indentation.kernels.
+        front_measures`: the first ``radius`` rows of the arrays are the columns under the
+        indenter, the entries a boolean mask would select, in the same order)."""
         radius = self.cells.radius
-        product = self.model.eta[0][:radius] * self.grid.cell_volumes[:radius]
-        return float(np.sum(product.ravel())) / self._area_under
+        solid, mean, spread = front_measures(
+            self.model.eta[0], self.grid.cell_volumes, self.front, radius
+        )
+        return solid / self._area_under, mean, spread
 
     def well_saturation(self) -> float:
         c = self.model.c[self.zones.well]
@@ -269,14 +277,13 @@ class Indentation(Scenario):
 
     def measure(self) -> dict[str, float]:
         length = self.scaling.length_m
-        under_front = self.front[: self.cells.radius]
-        height = self.front_height()
+        height, crossing_mean, roughness = self._front_measures()
         return {
             "time_s": self.time_s,
             "displacement_m": (self.initial_height - height) * length,
             "front_height_m": height * length,
-            "front_crossing_mean_m": float(np.nanmean(under_front)) * length,
-            "front_roughness_m": float(np.nanstd(under_front)) * length,
+            "front_crossing_mean_m": crossing_mean * length,
+            "front_roughness_m": roughness * length,
             "sat_film": self.sat_film_now,
             "sat_well": self.sat_well_now,
             "sat_film_integral_s": self.sat_film_integral,
