@@ -27,7 +27,9 @@ def _argv(example: str, out: Path, overrides: list[str]) -> list[str]:
 def test_diverging_run_is_exit_4_with_failed_meta_and_summary(tmp_path, monkeypatch, capsys):
     from pfdem.phasefield.model import PhaseFieldModel
 
-    monkeypatch.setattr(PhaseFieldModel, "suggest_dt", lambda self, bound=None: 8.0 * self.dt_ref)
+    monkeypatch.setattr(
+        PhaseFieldModel, "suggest_dt", lambda self, bound=None, max_abs_tilt=None: 8.0 * self.dt_ref
+    )
     out = tmp_path / "bad"
     overrides = ["run.end_time_s=2592000", "planar_front.length_cells=200", "output.figures=false"]
     assert main(_argv("planar_front", out, overrides)) == 4

@@ -27,7 +27,6 @@ from pfdem.driver.progress import Progress
 from pfdem.io.background import BackgroundWrites
 from pfdem.io.run_data import RunRecord, Snapshot, record_from_memory, snapshot_in_memory
 from pfdem.io.run_folder import FieldSpec, RunFolder
-from pfdem.phasefield.kernels import state_is_sound
 from pfdem.scenarios.base import Scenario
 
 log = logging.getLogger(__name__)
@@ -203,39 +202,36 @@ class Simulation:
         self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
-    def check_state(self) -> None:
-        """Raise :class:`SimulationDivergedError` with advice that fits the cause.
+    def check_state(self) -> float | None:
+        """Raise :class:`SimulationDivergedError` with advice that fits the cause; return the
+        state's max |e_d| where the check had it at hand (for the next step's size), else
+        None.
 
         One compiled pass over η, a_s and c in the usual case
-        (:func:`pfdem.phasefield.kernels.state_is_sound`; 2-3 µs against 17-30 µs for four
-        NumPy reductions on Table 2's grid); otherwise one reduction per array: a sum is
-        finite only if every entry is (an overflowing sum of finite entries is re-checked
-        entry by entry), and min/max of η propagate NaN and ±inf.
+        (:meth:`~pfdem.phasefield.model.PhaseFieldModel.state_check`, with the tilt's
+        maximum in the same call; 2-3 µs against 17-30 µs for four NumPy reductions on
+        Table 2's grid); otherwise one reduction per array: a sum is finite only if every
+        entry is (an overflowing sum of finite entries is re-checked entry by entry), and
+        min/max of η propagate NaN and ±inf.
         """
         model = self.scenario.model
         if not model.eta.size:
             self._diagnose_state()
-            return
-        eta, a_s, c = model.eta, model.solid_activity, model.c
-        if (
-            eta.flags.c_contiguous
-            and a_s.flags.c_contiguous
-            and c.flags.c_contiguous
-            and eta.dtype == a_s.dtype == c.dtype == np.float64
-        ):
-            if state_is_sound(eta, a_s, c, ETA_BOUNDS[0], ETA_BOUNDS[1]):
-                return
-            self._diagnose_state()
-            return
-        lo, hi = float(model.eta.min()), float(model.eta.max())
-        if (
-            math.isfinite(float(np.sum(model.solid_activity)))
-            and math.isfinite(float(np.sum(model.c)))
-            and ETA_BOUNDS[0] <= lo
-            and hi <= ETA_BOUNDS[1]
-        ):
-            return
+            return None
+        sound, tilt = model.state_check(ETA_BOUNDS[0], ETA_BOUNDS[1])
+        if sound:
+            return tilt
+        if sound is None:
+            lo, hi = float(model.eta.min()), float(model.eta.max())
+            if (
+                math.isfinite(float(np.sum(model.solid_activity)))
+                and math.isfinite(float(np.sum(model.c)))
+                and ETA_BOUNDS[0] <= lo
+                and hi <= ETA_BOUNDS[1]
+            ):
+                return None
         self._diagnose_state()
+        return None
 
     def _diagnose_state(self) -> None:
         model = self.scenario.model
@@ -272,6 +268,13 @@ class Simulation:
             )
 
     # -- loop -------------------------------------------------------------------------------
+    def _soonest_output(self) -> float:
+        """The earliest time at which one of the schedules is due (:meth:`TimeSchedule.due`):
+        no schedule is due before it."""
+        return min(
+            s.next_time * (1.0 - 1e-12) for s in (self.series, self.snapshots, self.checkpoints)
+        )
+
     def run(self, fresh: bool = True, wait_for_files: bool = True) -> str:
         """Step to the end time; returns the stop reason once every file is written, or with
         ``wait_for_files=False`` right after the last step, the last files still being
@@ -306,33 +309,42 @@ class Simulation:
             self.record_row()
             self.write_snapshot()
             self.write_checkpoint()
-        self.check_state()
+        tilt = self.check_state()
         bar = Progress(
             self.scenario.scaling.time_to_si(self.end_time),
             self.scenario.time_s,
             enabled=self.progress,
         )
+        # the loop's lookups once (0.1-0.5 µs each, ~15 per step)
+        scenario = self.scenario
+        should_stop, step_bound = scenario.should_stop, scenario.step_bound
+        before_step, after_step = scenario.before_step, scenario.after_step
+        suggest_dt, step = model.suggest_dt, model.step
+        end, done = self.end_time, self.end_time * 1e-12
+        outputs = self._soonest_output()
         reason = ""
         try:
             while True:
-                remaining = self.end_time - model.time
-                if remaining <= self.end_time * 1e-12:
+                remaining = end - model.time
+                if remaining <= done:
                     reason = "end_time reached"
                     break
                 if model.steps >= self.max_steps:
                     reason = "max_steps reached"
                     break
-                early = self.scenario.should_stop()
+                early = should_stop()
                 if early:
                     reason = early
                     break
                 try:
-                    dt = model.suggest_dt(self.scenario.step_bound())
+                    # the state check's max |e_d| of this very state: no second pass
+                    bound = step_bound()
+                    dt = suggest_dt(bound) if tilt is None else suggest_dt(bound, max_abs_tilt=tilt)
                     if dt >= remaining * (1.0 - 1e-9):
                         dt = remaining
-                    self.scenario.before_step(dt)
-                    model.step(dt)
-                    self.scenario.after_step()
+                    before_step(dt)
+                    step(dt)
+                    after_step()
                 except ArithmeticError as exc:  # inf/NaN reached the step control
                     self.check_state()
                     raise SimulationDivergedError(
@@ -340,18 +352,21 @@ class Simulation:
                         f"{self.scenario.time_s:.6g} s: {exc}; the last good checkpoint is "
                         f"kept in {self.folder.path}"
                     ) from exc
-                self.check_state()
+                tilt = self.check_state()
                 t = model.time
-                if self.series.due(t):
-                    self.record_row()
-                    self.series.advance(t)
-                if self.snapshots.due(t):
-                    self.write_snapshot()
-                    self.snapshots.advance(t)
-                if self.checkpoints.due(t):
-                    self.checkpoints.advance(t)
-                    self.write_checkpoint()
-                bar.update(self.scenario.time_s)
+                if t >= outputs:  # some schedule is due (each tested as before)
+                    if self.series.due(t):
+                        self.record_row()
+                        self.series.advance(t)
+                    if self.snapshots.due(t):
+                        self.write_snapshot()
+                        self.snapshots.advance(t)
+                    if self.checkpoints.due(t):
+                        self.checkpoints.advance(t)
+                        self.write_checkpoint()
+                    outputs = self._soonest_output()
+                if self.progress:
+                    bar.update(scenario.time_s)
         finally:
             bar.close()
         if not self.rows or not math.isclose(self.rows[-1]["time_s"], self.scenario.time_s):

@@ -214,8 +214,9 @@ def fused_step_2d_py(
     row_max_rate: NDArray[np.float64],
     c_next: NDArray[np.float64],
     solute_update: bool,
-) -> None:
-    """One step of every phase in one pass (2D): tilt, rate, update and solute source.
+) -> float:
+    """One step of every phase in one pass (2D): tilt, rate, update and solute source;
+    returns max_j |r_j| over the grid (explicit; 0 for the semi-implicit part).
 
     Explicit (``implicit_exchange`` False or a prescribed tilt): per cell, with u = a_s - c,
     e_d = k u (or the prescribed map) and g_j = 6η_j(1-η_j), r_j = κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)
@@ -307,6 +308,12 @@ def fused_step_2d_py(
         if solute_update:
             for j in range(n1):
                 c_next[i, j] = c[i, j] + source_row[j]
+    # the rows' maxima as bits (NaN above +inf, as in the rows): NumPy's max, NaN kept
+    row_bits = row_max_rate.view(np.int64)
+    largest = np.zeros(1, dtype=np.int64)
+    for i in range(n0):
+        largest[0] = max(largest[0], row_bits[i])
+    return largest.view(np.float64)[0]
 
 
 def finish_exchange_py(
@@ -392,6 +399,22 @@ def state_is_sound(
     for n in range(flat.size):
         sound &= flat[n] - flat[n] == 0.0
     return sound
+
+
+@numba.njit(cache=True)
+def state_is_sound_with_tilt(
+    eta: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    c: NDArray[np.float64],
+    eta_low: float,
+    eta_high: float,
+    k_diss: float,
+    k_prec: float,
+) -> tuple[bool, float]:
+    """:func:`state_is_sound` and :func:`max_abs_coupled_tilt` of the same state in one
+    call (the state check after a step, and the max |e_d| the next step's size needs)."""
+    sound = state_is_sound(eta, solid_activity, c, eta_low, eta_high)
+    return sound, max_abs_coupled_tilt(c, solid_activity, k_diss, k_prec)
 
 
 @numba.njit(cache=True)

@@ -211,6 +211,39 @@ class PhaseFieldModel(StepSizeRules):
         non-diffusive cells (:meth:`SourceRedirect.gather`)."""
         return self.c if self.redirect is None else self.redirect.gather(self.c)
 
+    def _contiguous_seen_c(self) -> NDArray[np.float64]:
+        """:meth:`seen_c` as a C-contiguous float array (``c`` itself when it is one)."""
+        c = self.c
+        if self.redirect is None and c.dtype == np.float64 and c.flags.c_contiguous:
+            return c
+        return np.ascontiguousarray(self.seen_c(), dtype=float)
+
+    def state_check(self, eta_low: float, eta_high: float) -> tuple[bool | None, float | None]:
+        """Whether every η is in ``[eta_low, eta_high]`` and every a_s and c is finite, in
+        one compiled pass (:func:`pfdem.phasefield.kernels.state_is_sound`), and the
+        ``max |e_d|`` of this state that :meth:`suggest_dt` reads, from the same call where
+        the tilt is c's own (coupled, no exchange targets, a full a_s map; else None).
+
+        ``(None, None)`` where η, a_s or c is not a C-contiguous float64 array of the grid's
+        shape (the caller checks with NumPy). Pass the tilt to the next :meth:`suggest_dt`
+        only if nothing changed c or a_s in between.
+        """
+        eta, a_s, c = self.eta, self.solid_activity, self.c
+        if not (
+            eta.dtype == a_s.dtype == c.dtype == np.float64
+            and eta.flags.c_contiguous
+            and a_s.flags.c_contiguous
+            and c.flags.c_contiguous
+        ):
+            return None, None
+        if self.prescribed_tilt is None and self.redirect is None and a_s.shape == c.shape:
+            p = self.params
+            sound, tilt = kernels.state_is_sound_with_tilt(
+                eta, a_s, c, eta_low, eta_high, p.k_diss, p.k_prec
+            )
+            return bool(sound), float(tilt)
+        return bool(kernels.state_is_sound(eta, a_s, c, eta_low, eta_high)), None
+
     # -- physics ----------------------------------------------------------------------------
     def tilt(self) -> NDArray[np.float64]:
         """e_d per cell (prescribed, or coupled to c and a_s)."""
@@ -371,10 +404,10 @@ class PhaseFieldModel(StepSizeRules):
         # no diffusive cell, no linear system: the kernel writes c¹ = c + Δs itself
         solute_update = not implicit and self.diffusion.active_cells == 0 and redirect is None
         c_next = np.empty(self.grid.shape) if solute_update else self._source
-        step_kernel(
+        max_rate = step_kernel(
             self.eta,
             self._eta_next,
-            np.ascontiguousarray(self.seen_c(), dtype=float),
+            self._contiguous_seen_c(),
             activity,
             prescribed,
             coupled,
@@ -406,14 +439,14 @@ class PhaseFieldModel(StepSizeRules):
                 (kernels.finish_exchange if parallel else kernels.finish_exchange_serial)(
                     self.eta.reshape(n_phases, -1),
                     self._eta_next.reshape(n_phases, -1),
-                    np.ascontiguousarray(self.seen_c(), dtype=float).ravel(),
+                    self._contiguous_seen_c().ravel(),
                     activity.ravel(),
                     self._rate_factor.ravel(),
                     dt,
                 )
             )
         else:
-            self.last_max_rate = float(self._row_max_rate.max())
+            self.last_max_rate = max_rate
             if solute_update:
                 self.c = c_next
             else:

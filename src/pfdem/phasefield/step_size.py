@@ -104,7 +104,7 @@ class StepSizeRules:
         reaction_limit = self.stability_safety / self.params.barrier_height
         return reaction_limit if self.dt_max is None else min(reaction_limit, self.dt_max)
 
-    def suggest_dt(self, bound: float | None = None) -> float:
+    def suggest_dt(self, bound: float | None = None, max_abs_tilt: float | None = None) -> float:
         """Largest ladder step ``dt_ref 2^(-k/2)`` within the stability and accuracy limits.
 
         ``"imex_rk2"``: no diffusion or exchange limit; the largest ladder step
@@ -119,14 +119,20 @@ class StepSizeRules:
         6 max|e_d| + 1.5 β k)`` the explicit scheme's limit with the exchange term: a bound
         never makes a step shorter than the explicit scheme's, so explicit runs are
         unchanged by it and an implicit run never takes more steps than an explicit one.
+
+        ``max_abs_tilt``: max |e_d| of the current state when the caller has it already
+        (:meth:`~pfdem.phasefield.model.PhaseFieldModel.state_check` of this state); else
+        computed here.
         """
         # max |e_d| is a pass over the grid: once per call, for the rule and the bound
+        if max_abs_tilt is None:
+            computed = self.eta.size or self._helmholtz is not None
+            max_abs_tilt = self._max_abs_tilt() if computed else 0.0
         if self._helmholtz is not None:
-            reaction_tilt = self._max_abs_tilt()
-            tilt_max = reaction_tilt if self.eta.size else 0.0
-            dt = self._accuracy_dt(reaction_tilt)
+            tilt_max = max_abs_tilt if self.eta.size else 0.0
+            dt = self._accuracy_dt(max_abs_tilt)
         else:
-            tilt_max = self._max_abs_tilt() if self.eta.size else 0.0
+            tilt_max = max_abs_tilt if self.eta.size else 0.0
             dt = self._ladder_dt(tilt_max)
         if bound is None or dt <= bound:
             return dt
