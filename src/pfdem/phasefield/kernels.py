@@ -98,7 +98,7 @@ def _edge_laplacian(
     return acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _explicit_row(
     u: NDArray[np.float64],
     up: NDArray[np.float64],
@@ -150,7 +150,7 @@ def _explicit_row(
     return largest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _tilt_free_row(
     u: NDArray[np.float64],
     up: NDArray[np.float64],

@@ -11,7 +11,7 @@ from pfdem.config import ConfigError, load_config
 from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.front import front_positions, front_positions_array
 from pfdem.scenarios.indentation.config import paper_label_to_si
-from pfdem.scenarios.indentation.kernels import film_start_update, lowest_front
+from pfdem.scenarios.indentation.kernels import film_start_update, lowest_front, reset_well
 from pfdem.scenarios.indentation.scenario import Indentation, regime
 from pfdem.scenarios.indentation.zones import (
     IndentationCells,
@@ -111,6 +111,11 @@ def test_compiled_bookkeeping_matches_the_array_versions(examples_dir):
     )
     assert crossing_mean == float(np.nanmean(under))
     assert roughness == float(np.nanstd(under))
+    top = scenario.cells.well_start
+    c = model.c.copy()
+    expected_removed = float(((c[:, top:] - 1.0) * volumes[:, top:]).ravel().sum())
+    assert reset_well(c, volumes, top) == expected_removed != 0.0
+    assert np.all(c[:, top:] == 1.0) and np.array_equal(c[:, :top], model.c[:, :top])
     beta = model.params.beta
     assert model.conserved_mass() == float(
         np.sum((model.c + beta * model.eta.sum(axis=0)) * volumes)

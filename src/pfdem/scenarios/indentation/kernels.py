@@ -152,3 +152,20 @@ def front_measures(
     solid = pairwise_sum(eta[:radius] * volumes[:radius])
     mean, spread = nan_mean_std(front[:radius])
     return solid, mean, spread
+
+
+@numba.njit(cache=True)
+def reset_well(c: NDArray[np.float64], volumes: NDArray[np.float64], well_start: int) -> float:
+    """Set the well (rows ``>= well_start`` of every column) to c = 1 (c_eq) in place and
+    return the solute removed, ``np.sum((c[:, w:] - 1) * volumes[:, w:])`` to the last bit
+    (:mod:`pfdem.reductions`: the excess in the slice's C order, then NumPy's pairwise sum)."""
+    n0, n1 = c.shape
+    width = n1 - well_start
+    excess = np.empty(n0 * width)
+    k = 0
+    for i in range(n0):
+        for j in range(well_start, n1):
+            excess[k] = (c[i, j] - 1.0) * volumes[i, j]
+            c[i, j] = 1.0
+            k += 1
+    return pairwise_sum(excess)

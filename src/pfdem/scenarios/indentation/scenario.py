@@ -38,6 +38,7 @@ from pfdem.scenarios.indentation.kernels import (
     film_start_update,
     front_measures,
     lowest_front,
+    reset_well,
     saturations,
 )
 from pfdem.scenarios.indentation.zones import (
@@ -184,18 +185,17 @@ class Indentation(Scenario):
 
     def _evacuate(self) -> None:
         model = self.model
-        # the well is the top rows (zones.well): slices select its cells in the mask's order
-        top = self.cells.well_start
-        excess = (model.c[:, top:] - 1.0) * self.grid.cell_volumes[:, top:]
-        self.removed += float(excess.ravel().sum())
-        model.c[:, top:] = 1.0
+        # the well is the top rows (zones.well), reset in place, its cells in the mask's order
+        if not (model.c.flags.c_contiguous and model.c.dtype == np.float64):
+            model.c = np.array(model.c, dtype=float, order="C")
+        self.removed += float(reset_well(model.c, self.grid.cell_volumes, self.cells.well_start))
         elapsed = model.time - self.last_evacuation
         if self.s.evacuation_mode == "target_saturation" and elapsed > 0:
             mean_sat = (self.sat_well_integral - self.sat_well_at_last_evacuation) / (
                 self.scaling.time_to_si(elapsed)
             )
-            if mean_sat > 0:
-                factor = float(np.clip(self.s.target_well_saturation / mean_sat, 0.5, 2.0))
+            if mean_sat > 0:  # the period scaled by the ratio, clipped to [1/2, 2]
+                factor = min(max(self.s.target_well_saturation / mean_sat, 0.5), 2.0)
                 self.evacuation_period *= factor
         self.sat_well_at_last_evacuation = self.sat_well_integral
         self.last_evacuation = model.time
