@@ -310,10 +310,10 @@ def fused_step_2d_py(
                 c_next[i, j] = c[i, j] + source_row[j]
     # the rows' maxima as bits (NaN above +inf, as in the rows): NumPy's max, NaN kept
     row_bits = row_max_rate.view(np.int64)
-    largest = np.zeros(1, dtype=np.int64)
+    grid_max = np.zeros(1, dtype=np.int64)
     for i in range(n0):
-        largest[0] = max(largest[0], row_bits[i])
-    return largest.view(np.float64)[0]
+        grid_max[0] = max(grid_max[0], row_bits[i])
+    return grid_max.view(np.float64)[0]
 
 
 def finish_exchange_py(
