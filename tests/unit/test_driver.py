@@ -138,3 +138,47 @@ def test_resume_after_kill_matches_uninterrupted(examples_dir, tmp_path):
         xr.open_dataset(RunFolder(tmp_path / "ref").snapshot_paths()[-1]) as b,
     ):
         np.testing.assert_array_equal(a["eta"].values, b["eta"].values)
+
+
+def test_checkpoint_rows_table_and_the_earlier_json_rows_load_the_same(examples_dir, tmp_path):
+    """The checkpoint holds the series rows as one float table (``driver.series``); a
+    checkpoint of an earlier version, with the rows as JSON in ``driver["rows"]``, loads to
+    the same rows, and a row lacking a column reads as NaN there (series.csv writes both
+    alike)."""
+    from pfdem.config import load_config
+    from pfdem.driver.runner import _simulation, build_scenario
+    from pfdem.driver.simulation import SERIES_KEY
+
+    out = tmp_path / "run"
+    pfdem.run(examples_dir / "planar_front.toml", out, SMALL)
+    series_time = list(RunFolder(out).read_series()["time_s"])
+    state = RunFolder(out).read_checkpoint()
+    assert SERIES_KEY in state and "rows" not in state["driver"]
+    table = np.asarray(state[SERIES_KEY])
+    assert table.shape == (len(series_time), len(state["driver"]["series_columns"]))
+    config = load_config(examples_dir / "planar_front.toml", SMALL)
+
+    def loaded(checkpoint: dict) -> list[dict[str, float]]:
+        scenario = build_scenario(config)
+        sim = _simulation(config, scenario, RunFolder(out), False)
+        sim.load_state_dict(checkpoint)
+        return sim.rows
+
+    rows = loaded(dict(state, driver=dict(state["driver"])))
+    assert [r["time_s"] for r in rows] == series_time
+    earlier = {k: v for k, v in state.items() if k != SERIES_KEY}
+    earlier["driver"] = {k: v for k, v in state["driver"].items() if k != "series_columns"} | {
+        "rows": [dict(r) for r in rows]
+    }
+    del earlier["driver"]["rows"][0]["time_s"]  # a column the earliest row lacks
+    old = loaded(earlier)
+    assert old[1:] == rows[1:] and "time_s" not in old[0]
+    sim = _simulation(config, build_scenario(config), RunFolder(out), False)
+    sim.rows = old
+    columns, again = sim.state_dict()["driver"]["series_columns"], sim.state_dict()[SERIES_KEY]
+    assert np.isnan(again[0, columns.index("time_s")])
+    original = state["driver"]["series_columns"]
+    for name in original:  # the columns in order of appearance, as series.csv has them
+        np.testing.assert_array_equal(
+            again[1:, columns.index(name)], table[1:, original.index(name)], err_msg=name
+        )
