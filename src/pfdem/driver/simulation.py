@@ -22,12 +22,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pfdem.driver.progress import Progress
 from pfdem.io.background import BackgroundWrites
 from pfdem.io.run_data import RunRecord, Snapshot, record_from_memory, snapshot_in_memory
 from pfdem.io.run_folder import FieldSpec, RunFolder
-from pfdem.phasefield.kernels import state_is_sound
 from pfdem.scenarios.base import Scenario
 
 log = logging.getLogger(__name__)
@@ -45,6 +45,23 @@ def _copied(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return type(value)(_copied(v) for v in value)
     return value
+
+
+SERIES_KEY = "driver.series"
+"""Checkpoint entry of the series rows recorded so far: a float table, one row per series
+row, its columns named in ``driver["series_columns"]``."""
+
+
+def series_table(rows: list[dict[str, float]]) -> tuple[list[str], NDArray[np.float64]]:
+    """The column names (every key of any row, in order of appearance, as series.csv has
+    them) and the rows as a float table, NaN where a row lacks a column (a row recorded by
+    an earlier version before a resume), which series.csv writes as it writes a missing
+    entry."""
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    table = np.array(
+        [[float(row.get(k, math.nan)) for k in columns] for row in rows], dtype=float
+    ).reshape(len(rows), len(columns))
+    return columns, table
 
 
 class SimulationDivergedError(RuntimeError):
@@ -162,9 +179,14 @@ class Simulation:
         return record_from_memory(name, summary, self.rows, first, last, tuple(self.frames))
 
     def state_dict(self) -> dict[str, Any]:
+        """The scenario's state and the driver's; the series rows as one float table
+        (``driver.series``, columns in ``driver["series_columns"]``): a checkpoint stores it
+        as an array, not as JSON (≈ 0.85 ms per checkpoint at 100 rows, in the writer)."""
         state = self.scenario.state_dict()
+        columns, table = series_table(self.rows)
+        state[SERIES_KEY] = table
         state["driver"] = {
-            "rows": self.rows,
+            "series_columns": columns,
             "snapshot_index": self.snapshot_index,
             "series_next": self.series.next_time,
             "snapshots_next": self.snapshots.next_time,
@@ -179,9 +201,15 @@ class Simulation:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         driver = state.pop("driver")
+        table = state.pop(SERIES_KEY, None)
         state.pop("run_config", None)
         self.scenario.load_state_dict(state)
-        self.rows = [dict(r) for r in driver["rows"]]
+        if "rows" in driver:  # a checkpoint of an earlier version: the rows as JSON
+            self.rows = [dict(r) for r in driver["rows"]]
+        else:
+            columns = list(driver["series_columns"])
+            values = np.asarray(table, dtype=float).reshape(-1, len(columns))
+            self.rows = [dict(zip(columns, map(float, row), strict=True)) for row in values]
         self.snapshot_index = int(driver["snapshot_index"])
         self.series.next_time = float(driver["series_next"])
         self.snapshots.next_time = float(driver["snapshots_next"])
@@ -194,48 +222,45 @@ class Simulation:
     def write_checkpoint(self) -> None:
         """Queue the checkpoint and series.csv (copies: the state moves on)."""
         state = self.state_dict()
-        rows = state["driver"].pop("rows")
+        table = state.pop(SERIES_KEY)
         state = _copied(state)
-        state["driver"]["rows"] = list(rows)  # a row is not changed once recorded
+        state[SERIES_KEY] = table  # built for this checkpoint: no other holder
         # each replaces its whole file: one still queued when the next comes is dropped
         self._writes.submit(self.folder.write_checkpoint, state, key="checkpoint")
         self._writes.submit(self.folder.write_series, list(self.rows), key="series")
         self.last_checkpoint_time_s = self.scenario.time_s
 
     # -- checks -----------------------------------------------------------------------------
-    def check_state(self) -> None:
-        """Raise :class:`SimulationDivergedError` with advice that fits the cause.
+    def check_state(self) -> float | None:
+        """Raise :class:`SimulationDivergedError` with advice that fits the cause; return the
+        state's max |e_d| where the check had it at hand (for the next step's size), else
+        None.
 
         One compiled pass over η, a_s and c in the usual case
-        (:func:`pfdem.phasefield.kernels.state_is_sound`; 2-3 µs against 17-30 µs for four
-        NumPy reductions on Table 2's grid); otherwise one reduction per array: a sum is
-        finite only if every entry is (an overflowing sum of finite entries is re-checked
-        entry by entry), and min/max of η propagate NaN and ±inf.
+        (:meth:`~pfdem.phasefield.model.PhaseFieldModel.state_check`, with the tilt's
+        maximum in the same call; 2-3 µs against 17-30 µs for four NumPy reductions on
+        Table 2's grid); otherwise one reduction per array: a sum is finite only if every
+        entry is (an overflowing sum of finite entries is re-checked entry by entry), and
+        min/max of η propagate NaN and ±inf.
         """
         model = self.scenario.model
         if not model.eta.size:
             self._diagnose_state()
-            return
-        eta, a_s, c = model.eta, model.solid_activity, model.c
-        if (
-            eta.flags.c_contiguous
-            and a_s.flags.c_contiguous
-            and c.flags.c_contiguous
-            and eta.dtype == a_s.dtype == c.dtype == np.float64
-        ):
-            if state_is_sound(eta, a_s, c, ETA_BOUNDS[0], ETA_BOUNDS[1]):
-                return
-            self._diagnose_state()
-            return
-        lo, hi = float(model.eta.min()), float(model.eta.max())
-        if (
-            math.isfinite(float(np.sum(model.solid_activity)))
-            and math.isfinite(float(np.sum(model.c)))
-            and ETA_BOUNDS[0] <= lo
-            and hi <= ETA_BOUNDS[1]
-        ):
-            return
+            return None
+        sound, tilt = model.state_check(ETA_BOUNDS[0], ETA_BOUNDS[1])
+        if sound:
+            return tilt
+        if sound is None:
+            lo, hi = float(model.eta.min()), float(model.eta.max())
+            if (
+                math.isfinite(float(np.sum(model.solid_activity)))
+                and math.isfinite(float(np.sum(model.c)))
+                and ETA_BOUNDS[0] <= lo
+                and hi <= ETA_BOUNDS[1]
+            ):
+                return None
         self._diagnose_state()
+        return None
 
     def _diagnose_state(self) -> None:
         model = self.scenario.model
@@ -272,6 +297,13 @@ class Simulation:
             )
 
     # -- loop -------------------------------------------------------------------------------
+    def _soonest_output(self) -> float:
+        """The earliest time at which one of the schedules is due (:meth:`TimeSchedule.due`):
+        no schedule is due before it."""
+        return min(
+            s.next_time * (1.0 - 1e-12) for s in (self.series, self.snapshots, self.checkpoints)
+        )
+
     def run(self, fresh: bool = True, wait_for_files: bool = True) -> str:
         """Step to the end time; returns the stop reason once every file is written, or with
         ``wait_for_files=False`` right after the last step, the last files still being
@@ -306,33 +338,42 @@ class Simulation:
             self.record_row()
             self.write_snapshot()
             self.write_checkpoint()
-        self.check_state()
+        tilt = self.check_state()
         bar = Progress(
             self.scenario.scaling.time_to_si(self.end_time),
             self.scenario.time_s,
             enabled=self.progress,
         )
+        # the loop's lookups once (0.1-0.5 µs each, ~15 per step)
+        scenario = self.scenario
+        should_stop, step_bound = scenario.should_stop, scenario.step_bound
+        before_step, after_step = scenario.before_step, scenario.after_step
+        suggest_dt, step = model.suggest_dt, model.step
+        end, done = self.end_time, self.end_time * 1e-12
+        outputs = self._soonest_output()
         reason = ""
         try:
             while True:
-                remaining = self.end_time - model.time
-                if remaining <= self.end_time * 1e-12:
+                remaining = end - model.time
+                if remaining <= done:
                     reason = "end_time reached"
                     break
                 if model.steps >= self.max_steps:
                     reason = "max_steps reached"
                     break
-                early = self.scenario.should_stop()
+                early = should_stop()
                 if early:
                     reason = early
                     break
                 try:
-                    dt = model.suggest_dt(self.scenario.step_bound())
+                    # the state check's max |e_d| of this very state: no second pass
+                    bound = step_bound()
+                    dt = suggest_dt(bound) if tilt is None else suggest_dt(bound, max_abs_tilt=tilt)
                     if dt >= remaining * (1.0 - 1e-9):
                         dt = remaining
-                    self.scenario.before_step(dt)
-                    model.step(dt)
-                    self.scenario.after_step()
+                    before_step(dt)
+                    step(dt)
+                    after_step()
                 except ArithmeticError as exc:  # inf/NaN reached the step control
                     self.check_state()
                     raise SimulationDivergedError(
@@ -340,18 +381,21 @@ class Simulation:
                         f"{self.scenario.time_s:.6g} s: {exc}; the last good checkpoint is "
                         f"kept in {self.folder.path}"
                     ) from exc
-                self.check_state()
+                tilt = self.check_state()
                 t = model.time
-                if self.series.due(t):
-                    self.record_row()
-                    self.series.advance(t)
-                if self.snapshots.due(t):
-                    self.write_snapshot()
-                    self.snapshots.advance(t)
-                if self.checkpoints.due(t):
-                    self.checkpoints.advance(t)
-                    self.write_checkpoint()
-                bar.update(self.scenario.time_s)
+                if t >= outputs:  # some schedule is due (each tested as before)
+                    if self.series.due(t):
+                        self.record_row()
+                        self.series.advance(t)
+                    if self.snapshots.due(t):
+                        self.write_snapshot()
+                        self.snapshots.advance(t)
+                    if self.checkpoints.due(t):
+                        self.checkpoints.advance(t)
+                        self.write_checkpoint()
+                    outputs = self._soonest_output()
+                if self.progress:
+                    bar.update(scenario.time_s)
         finally:
             bar.close()
         if not self.rows or not math.isclose(self.rows[-1]["time_s"], self.scenario.time_s):

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from pfdem.jit_variants import parallel_and_serial
 from pfdem.operators import laplacian_at_2d
+from pfdem.reductions import pairwise_sum
 
 
 def allen_cahn_rate_py(
@@ -96,7 +97,7 @@ def _edge_laplacian(
     return acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _explicit_row(
     u: NDArray[np.float64],
     up: NDArray[np.float64],
@@ -148,7 +149,7 @@ def _explicit_row(
     return largest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _tilt_free_row(
     u: NDArray[np.float64],
     up: NDArray[np.float64],
@@ -212,8 +213,9 @@ def fused_step_2d_py(
     row_max_rate: NDArray[np.float64],
     c_next: NDArray[np.float64],
     solute_update: bool,
-) -> None:
-    """One step of every phase in one pass (2D): tilt, rate, update and solute source.
+) -> float:
+    """One step of every phase in one pass (2D): tilt, rate, update and solute source;
+    returns max_j |r_j| over the grid (explicit; 0 for the semi-implicit part).
 
     Explicit (``implicit_exchange`` False or a prescribed tilt): per cell, with u = a_s - c,
     e_d = k u (or the prescribed map) and g_j = 6η_j(1-η_j), r_j = κ∇²η_j - 2hη_j(1-η_j)(1-2η_j)
@@ -305,6 +307,12 @@ def fused_step_2d_py(
         if solute_update:
             for j in range(n1):
                 c_next[i, j] = c[i, j] + source_row[j]
+    # the rows' maxima as bits (NaN above +inf, as in the rows): NumPy's max, NaN kept
+    row_bits = row_max_rate.view(np.int64)
+    grid_max = np.zeros(1, dtype=np.int64)
+    for i in range(n0):
+        grid_max[0] = max(grid_max[0], row_bits[i])
+    return grid_max.view(np.float64)[0]
 
 
 def finish_exchange_py(
@@ -388,3 +396,44 @@ def state_is_sound(
     for n in range(flat.size):
         sound &= flat[n] - flat[n] == 0.0
     return sound
+
+
+@numba.njit(cache=True)
+def state_is_sound_with_tilt(
+    eta: NDArray[np.float64],
+    solid_activity: NDArray[np.float64],
+    c: NDArray[np.float64],
+    eta_low: float,
+    eta_high: float,
+    k_diss: float,
+    k_prec: float,
+) -> tuple[bool, float]:
+    """:func:`state_is_sound` and :func:`max_abs_coupled_tilt` of the same state in one
+    call (the state check after a step, and the max |e_d| the next step's size needs)."""
+    sound = state_is_sound(eta, solid_activity, c, eta_low, eta_high)
+    return sound, max_abs_coupled_tilt(c, solid_activity, k_diss, k_prec)
+
+
+@numba.njit(cache=True)
+def conserved_mass(
+    c: NDArray[np.float64],
+    eta: NDArray[np.float64],
+    beta: float,
+    volumes: NDArray[np.float64],
+) -> float:
+    """∫(c + β Σ_j η_j) dV of C-contiguous arrays (``eta`` of shape ``(n_phases, *c.shape)``)
+    as ``np.sum((c + beta * eta.sum(axis=0)) * volumes)`` computes it, to the last bit: the
+    phases added in order per cell, then NumPy's pairwise sum (:mod:`pfdem.reductions`);
+    one call instead of four NumPy operations (~25 µs a series row on the main job's grid)."""
+    n_phases = eta.shape[0]
+    flat_c = c.ravel()
+    flat_v = volumes.ravel()
+    phases = eta.reshape(n_phases, flat_c.size)
+    total = np.zeros(flat_c.size)  # Σ_j η_j, phase after phase (NumPy's axis-0 sum)
+    for p in range(n_phases):
+        row = phases[p]
+        for n in range(flat_c.size):
+            total[n] += row[n]
+    for n in range(flat_c.size):
+        total[n] = (flat_c[n] + beta * total[n]) * flat_v[n]
+    return pairwise_sum(total)

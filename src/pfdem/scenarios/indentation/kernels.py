@@ -13,6 +13,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from pfdem.reductions import nan_mean_std, pairwise_sum
+
 
 @numba.njit(cache=True)
 def activity_with_control(
@@ -133,3 +135,37 @@ def lowest_front(front: NDArray[np.float64], radius: int) -> float:
         if z < lowest or (np.isnan(lowest) and not np.isnan(z)):
             lowest = z
     return lowest
+
+
+@numba.njit(cache=True)
+def front_measures(
+    eta: NDArray[np.float64],
+    volumes: NDArray[np.float64],
+    front: NDArray[np.float64],
+    radius: int,
+) -> tuple[float, float, float]:
+    """``(∫_{r<d/2} η dV, nanmean, nanstd)`` of the first ``radius`` columns: the solid
+    volume under the indenter (``np.sum(eta[:radius] * volumes[:radius])``) and the mean and
+    spread of their front crossings, each the NumPy value to the last bit
+    (:mod:`pfdem.reductions`) in one call instead of four NumPy reductions (~80 µs a series
+    row)."""
+    solid = pairwise_sum(eta[:radius] * volumes[:radius])
+    mean, spread = nan_mean_std(front[:radius])
+    return solid, mean, spread
+
+
+@numba.njit(cache=True)
+def reset_well(c: NDArray[np.float64], volumes: NDArray[np.float64], well_start: int) -> float:
+    """Set the well (rows ``>= well_start`` of every column) to c = 1 (c_eq) in place and
+    return the solute removed, ``np.sum((c[:, w:] - 1) * volumes[:, w:])`` to the last bit
+    (:mod:`pfdem.reductions`: the excess in the slice's C order, then NumPy's pairwise sum)."""
+    n0, n1 = c.shape
+    width = n1 - well_start
+    excess = np.empty(n0 * width)
+    k = 0
+    for i in range(n0):
+        for j in range(well_start, n1):
+            excess[k] = (c[i, j] - 1.0) * volumes[i, j]
+            c[i, j] = 1.0
+            k += 1
+    return pairwise_sum(excess)
