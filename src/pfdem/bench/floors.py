@@ -27,6 +27,7 @@ BM7_FLOPS_PER_CELL = 35
 (4 differences, 4 weights, 3 sums), the double well 6, the update 5 (κ∇², - well, + S, × Δt,
 η +), the source's recurrence 1 and its tanh and sech² 12 (the division counted once)."""
 
+
 def roofline(bytes_moved: float, flops: float, flop_rate: float | None = None) -> dict[str, Any]:
     """The floor of a step that moves ``bytes_moved`` and does ``flops``: the memory floor
     at the same-size copy rate, the arithmetic floor at ``flop_rate`` (one core's, measured

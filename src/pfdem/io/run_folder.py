@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import datetime as _dt
+import io
 import json
 import math
 import platform
@@ -26,7 +27,7 @@ import subprocess
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -98,11 +99,42 @@ class FieldSpec:
     long_name: str
 
 
+class SeriesText:
+    """The CSV text of a growing series (``series.csv``), keeping the lines of the rows it
+    has formatted: :meth:`text` formats only rows after the last one it saw, as long as the
+    columns are the same and the rows it saw are still the first ones (same objects)."""
+
+    def __init__(self) -> None:
+        self._columns: list[str] = []
+        self._chunks: list[str] = []
+        self._count = 0
+        self._last: Mapping[str, float] | None = None
+
+    def text(self, rows: Sequence[Mapping[str, float]]) -> str:
+        # every column of any row, in order of appearance; a row without one (recorded by an
+        # earlier version, before a resume) gets NaN there
+        columns = list(dict.fromkeys(k for row in rows for k in row))
+        done = self._count
+        seen = done <= len(rows) and (done == 0 or rows[done - 1] is self._last)
+        if columns != self._columns or not seen:
+            self._columns, self._chunks, done = columns, [], 0
+        out = io.StringIO()
+        writer = csv.writer(out)
+        for row in rows[done:]:
+            writer.writerow([repr(float(row.get(k, math.nan))) for k in columns])
+        self._chunks.append(out.getvalue())
+        self._count, self._last = len(rows), rows[-1]
+        header = io.StringIO()
+        csv.writer(header).writerow(columns)
+        return header.getvalue() + "".join(self._chunks)
+
+
 class RunFolder:
     """Reads and writes the files of one run folder."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        self._series_text = SeriesText()
 
     def run_entries(self) -> list[str]:
         """What of a run the folder holds (file names, ``fields/ (n files)`` ...); [] if none."""
@@ -168,19 +200,14 @@ class RunFolder:
 
     # -- series -----------------------------------------------------------------------------
     def write_series(self, rows: Sequence[Mapping[str, float]]) -> None:
+        """``series.csv`` of ``rows`` (atomically, the whole file each time). Rows already
+        written by this folder object with the same columns are not formatted again: a run
+        writes its growing series at every checkpoint, and formatting every float of every
+        row (``repr``) each time grew with the square of the row count."""
         if not rows:
             return
-        # every column of any row, in order of appearance; a row without one (recorded by an
-        # earlier version, before a resume) gets NaN there
-        columns = list(dict.fromkeys(k for row in rows for k in row))
-
-        def writer(fh: IO[str]) -> None:
-            out = csv.DictWriter(fh, fieldnames=columns)
-            out.writeheader()
-            for row in rows:
-                out.writerow({k: repr(float(row.get(k, math.nan))) for k in columns})
-
-        write_with(self.path / SERIES_FILE, writer)
+        text = self._series_text.text(rows)
+        write_with(self.path / SERIES_FILE, lambda fh: fh.write(text))
 
     def read_series(self) -> dict[str, NDArray[np.float64]]:
         with (self.path / SERIES_FILE).open(newline="") as fh:
