@@ -1,6 +1,7 @@
 """pfdem's step time against its floor in the peers' problems, measured in the same run.
 
-A step cannot take less than the larger of two lower bounds (a roofline, :func:`roofline`):
+A step cannot take less than the larger of two lower bounds (a roofline,
+:func:`pfdem.bench.timing.roofline`):
 
 - memory traffic: the bytes it must move at least, at the copy rate of an array of that size
   (:func:`pfdem.bench.timing.copy_bandwidth_bytes_per_s`: a small grid gets its cache's rate);
@@ -21,32 +22,13 @@ import os
 import time
 from typing import Any
 
+from pfdem.bench.timing import roofline
+
 BM7_FLOPS_PER_CELL = 35
 """Floating-point operations per cell and step of the explicit BM7 run
 (:func:`pfdem.verification.pfhub_bm7_kernels.explicit_run`): the 5-point Laplacian 11
 (4 differences, 4 weights, 3 sums), the double well 6, the update 5 (κ∇², - well, + S, × Δt,
 η +), the source's recurrence 1 and its tanh and sech² 12 (the division counted once)."""
-
-
-def roofline(bytes_moved: float, flops: float, flop_rate: float | None = None) -> dict[str, Any]:
-    """The floor of a step that moves ``bytes_moved`` and does ``flops``: the memory floor
-    at the same-size copy rate, the arithmetic floor at ``flop_rate`` (one core's, measured
-    now, when None) and the larger of the two [s]."""
-    from pfdem.bench.timing import copy_bandwidth_bytes_per_s, flop_rate_per_s
-
-    bandwidth = copy_bandwidth_bytes_per_s(max(int(bytes_moved) // 2, 8))
-    rate = flop_rate_per_s() if flop_rate is None else flop_rate
-    memory, arithmetic = bytes_moved / bandwidth, flops / rate
-    return {
-        "bytes_per_step": bytes_moved,
-        "flops_per_step": flops,
-        "copy_bandwidth_GB_per_s": bandwidth / 1e9,
-        "flop_rate_GFLOP_per_s": rate / 1e9,
-        "memory_floor_s": memory,
-        "arithmetic_floor_s": arithmetic,
-        "floor_step_s": max(memory, arithmetic),
-        "bound_by": "arithmetic" if arithmetic > memory else "memory",
-    }
 
 
 def _best_s(fn: Any, repeat: int) -> float:

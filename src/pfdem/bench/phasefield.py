@@ -19,8 +19,7 @@ import numba
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from pfdem.bench.floors import roofline
-from pfdem.bench.timing import best_time, flop_rate_per_s
+from pfdem.bench.timing import best_time, flop_rate_per_s, roofline
 from pfdem.blas_threads import limited_blas_threads
 from pfdem.diffusion import DiffusionSolver, make_diffusion_solver
 from pfdem.grid import Grid

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numba
 import numpy as np
@@ -110,3 +111,22 @@ def flop_rate_per_s(elements: int = 2048, sweeps: int = 2000, threads: int = 1) 
     finally:
         numba.set_num_threads(previous)
     return POLYNOMIAL_FLOPS * xs.size * sweeps / t
+
+
+def roofline(bytes_moved: float, flops: float, flop_rate: float | None = None) -> dict[str, Any]:
+    """The floor of a step that moves ``bytes_moved`` and does ``flops``: the memory floor
+    at the same-size copy rate, the arithmetic floor at ``flop_rate`` (one core's, measured
+    now, when None) and the larger of the two [s]."""
+    bandwidth = copy_bandwidth_bytes_per_s(max(int(bytes_moved) // 2, 8))
+    rate = flop_rate_per_s() if flop_rate is None else flop_rate
+    memory, arithmetic = bytes_moved / bandwidth, flops / rate
+    return {
+        "bytes_per_step": bytes_moved,
+        "flops_per_step": flops,
+        "copy_bandwidth_GB_per_s": bandwidth / 1e9,
+        "flop_rate_GFLOP_per_s": rate / 1e9,
+        "memory_floor_s": memory,
+        "arithmetic_floor_s": arithmetic,
+        "floor_step_s": max(memory, arithmetic),
+        "bound_by": "arithmetic" if arithmetic > memory else "memory",
+    }

@@ -27,7 +27,7 @@ import subprocess
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -207,7 +207,11 @@ class RunFolder:
         if not rows:
             return
         text = self._series_text.text(rows)
-        write_with(self.path / SERIES_FILE, lambda fh: fh.write(text))
+
+        def writer(fh: IO[str]) -> None:  # newline="": the csv module's \r\n kept as they are
+            fh.write(text)
+
+        write_with(self.path / SERIES_FILE, writer)
 
     def read_series(self) -> dict[str, NDArray[np.float64]]:
         with (self.path / SERIES_FILE).open(newline="") as fh:
