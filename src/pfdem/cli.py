@@ -13,7 +13,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from pfdem import __version__
+from pfdem import (
+    __version__,
+    thread_policy,  # noqa: F401  (first: its free-core estimate starts here)
+)
 from pfdem.cli_args import add_overrides_argument
 from pfdem.config import ConfigError
 from pfdem.io.lock import RunFolderError

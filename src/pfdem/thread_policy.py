@@ -33,6 +33,13 @@ PARALLEL_MIN_CELLS = 100_000
 SAMPLE_INTERVAL_S = 0.5
 """``/proc/stat`` is read at most this often; the estimate is that of the last interval."""
 
+FIRST_INTERVAL_S = 0.05
+"""The first estimate of a process may come from an interval this short (its first sample
+is taken when this module is imported, at the start of ``pfdem``): the first decisions of a
+run (whether to start the figure process) fall on it instead of on the 1-minute load
+average, which still counts the runs that have just ended (back to back, the main job read a
+load of 1.3 on an idle machine and drew its figures itself: 0.7 s against 0.27 s)."""
+
 STALE_AFTER_S = 10.0
 """A sample older than this is not used (the load it measured is history)."""
 
@@ -107,11 +114,22 @@ class OtherProcessLoad:
         self._sample: tuple[float, float, float] | None = None
         self._estimate: float | None = None
 
+    def prime(self) -> None:
+        """Take a first sample (no estimate yet) if none has been taken."""
+        if self._sample is None:
+            busy = _busy_cpu_seconds()
+            if busy is not None:
+                self._sample = (time.monotonic(), busy, _own_cpu_seconds())
+
     def __call__(self) -> float | None:
         now = time.monotonic()
         sample = self._sample
-        if sample is not None and now - sample[0] < SAMPLE_INTERVAL_S:
-            return self._estimate
+        if sample is not None:
+            # the last interval's estimate until the next is due; the first one as soon as
+            # its interval is FIRST_INTERVAL_S long (ticks are 10 ms: ± 0.2 cores at 0.05 s)
+            wait = SAMPLE_INTERVAL_S if self._estimate is not None else FIRST_INTERVAL_S
+            if now - sample[0] < wait:
+                return self._estimate
         busy = _busy_cpu_seconds()
         if busy is None:
             return None
@@ -126,7 +144,9 @@ class OtherProcessLoad:
 
 
 other_process_load = OtherProcessLoad()
-"""The process-wide estimator used by :func:`parallel_threads`."""
+"""The process-wide estimator used by :func:`parallel_threads`; primed when this module is
+imported (:data:`FIRST_INTERVAL_S`)."""
+other_process_load.prime()
 
 
 def free_cores() -> float:

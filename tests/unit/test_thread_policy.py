@@ -129,3 +129,27 @@ def test_child_cpu_is_read_from_proc():
     finally:
         child.communicate(b"\n")
     assert tp._child_cpu_seconds(child.pid) is None
+
+
+def test_a_primed_estimator_gives_its_first_estimate_after_a_short_interval(fake_machine):
+    """The first estimate comes after FIRST_INTERVAL_S (not the 0.5 s of later ones): the
+    run's first decision is measured, not taken from a load average of runs that ended."""
+    estimator = tp.OtherProcessLoad()
+    estimator.prime()
+    fake_machine(tp.FIRST_INTERVAL_S / 2, busy_cores=1.0, own_cores=1.0)
+    assert estimator() is None  # too short yet
+    fake_machine(tp.FIRST_INTERVAL_S, busy_cores=1.0, own_cores=1.0)
+    assert estimator() == pytest.approx(0.0)
+    fake_machine(0.1, busy_cores=2.0, own_cores=1.0)  # later ones wait SAMPLE_INTERVAL_S
+    assert estimator() == pytest.approx(0.0)
+    fake_machine(tp.SAMPLE_INTERVAL_S, busy_cores=2.0, own_cores=1.0)
+    assert estimator() == pytest.approx(1.0)
+
+
+def test_the_module_primes_its_estimator_at_import():
+    import subprocess
+    import sys
+
+    code = "from pfdem import thread_policy as tp; print(tp.other_process_load._sample is not None)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "True"
