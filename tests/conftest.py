@@ -8,6 +8,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
+INDENTATION = EXAMPLES / "indentation.toml"
+INDENTATION_SHORT = [
+    "run.end_time_s=5400",
+    "output.snapshot_interval_s=1800",
+    "output.vtk=false",
+    "output.progress=false",
+]
+"""A 1.5 h indentation run with four snapshots (the figure tests' quick run)."""
 PLANAR_FRONT = EXAMPLES / "planar_front.toml"
 PLANAR_FRONT_SHORT = [
     "run.end_time_s=172800",

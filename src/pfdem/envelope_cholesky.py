@@ -65,6 +65,29 @@ def _pivot(
 
 
 @numba.njit(cache=True)
+def scattered_lower(
+    indptr: NDArray[np.int32],
+    indices: NDArray[np.int32],
+    data: NDArray[np.float64],
+    position: NDArray[np.int64],
+    first: NDArray[np.int64],
+    start: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """The lower triangle of the CSR matrix, row and column ``r`` moved to ``position[r]``,
+    in envelope storage (row ``i``'s columns ``first[i] .. i`` from ``start[i]``): the values
+    the factorisation overwrites with ``L``."""
+    values = np.zeros(start[first.size])
+    for row in range(first.size):
+        i = position[row]
+        base = start[i] - first[i]
+        for p in range(indptr[row], indptr[row + 1]):
+            j = position[indices[p]]
+            if j <= i:
+                values[base + j] += data[p]
+    return values
+
+
+@numba.njit(cache=True)
 def _factor(
     indptr: NDArray[np.int32],
     indices: NDArray[np.int32],
@@ -85,14 +108,7 @@ def _factor(
     overlap: 1.26 → 0.5 ms on the main job's system of 5 395 unknowns (docs/performance.md).
     """
     n = first.size
-    values = np.zeros(start[n])
-    for row in range(n):
-        i = position[row]
-        base = start[i] - first[i]
-        for p in range(indptr[row], indptr[row + 1]):
-            j = position[indices[p]]
-            if j <= i:
-                values[base + j] += data[p]
+    values = scattered_lower(indptr, indices, data, position, first, start)
     blocked = n - n % 4
     for i in range(0, blocked, 4):
         f0, f1, f2, f3 = first[i], first[i + 1], first[i + 2], first[i + 3]

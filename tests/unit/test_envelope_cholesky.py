@@ -17,6 +17,7 @@ from pfdem.envelope_cholesky import (
     _first_columns,
     _inverse,
     rcm_envelope,
+    scattered_lower,
 )
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
@@ -154,14 +155,7 @@ def _factor_row_by_row(indptr, indices, data, position, first, start):  # type: 
     """Reference: the envelope Cholesky one row and one entry at a time (the loop _factor ran
     before issue 11's four-row blocks)."""
     n = first.size
-    values = np.zeros(start[n])
-    for row in range(n):
-        i = position[row]
-        base = start[i] - first[i]
-        for p in range(indptr[row], indptr[row + 1]):
-            j = position[indices[p]]
-            if j <= i:
-                values[base + j] += data[p]
+    values = scattered_lower(indptr, indices, data, position, first, start)
     for i in range(n):
         fi = first[i]
         base_i = start[i] - fi

@@ -18,18 +18,14 @@ import pytest
 import pfdem
 import pfdem.plots.figure_process as figure_process
 import pfdem.thread_policy as thread_policy
+from conftest import INDENTATION, INDENTATION_SHORT
 from pfdem.io.run_data import preview_record, read_run_record
 from pfdem.io.run_folder import RunFolder
 from pfdem.plots.drawers import split_by_time
 from pfdem.plots.figure_process import CHILD_ENVIRONMENT, FigureProcess, FigureProcessError
 
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "indentation.toml"
-SHORT = [
-    "run.end_time_s=5400",
-    "output.snapshot_interval_s=1800",
-    "output.vtk=false",
-    "output.progress=false",
-]
+EXAMPLE = INDENTATION
+SHORT = INDENTATION_SHORT
 NAMES = ["displacement.png", "saturation.png", "fields.png"]
 LINUX_ONLY = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
 

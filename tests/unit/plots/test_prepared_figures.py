@@ -13,20 +13,15 @@ import pytest
 from PIL import Image
 
 import pfdem
+from conftest import INDENTATION, INDENTATION_SHORT
 from pfdem.io.run_data import RunRecord, Snapshot, preview_record, read_run_record
 from pfdem.io.run_folder import RunFolder
 from pfdem.plots import indentation
 from pfdem.plots.prepared import FigureSpec, drawing_functions, prepare_figures
 from pfdem.plots.style import figure_note
 
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "indentation.toml"
-SHORT = [
-    "run.end_time_s=5400",
-    "output.snapshot_interval_s=1800",
-    "output.vtk=false",
-    "output.progress=false",
-    "output.figures=false",
-]
+EXAMPLE = INDENTATION
+SHORT = [*INDENTATION_SHORT, "output.figures=false"]
 PARTIAL_KEYS = ("rate_m_per_s", "rate_steady_from_s", "sat_film_mean", "sat_well_mean", "regime")
 
 
