@@ -117,9 +117,7 @@ class OtherProcessLoad:
     def prime(self) -> None:
         """Take a first sample (no estimate yet) if none has been taken."""
         if self._sample is None:
-            busy = _busy_cpu_seconds()
-            if busy is not None:
-                self._sample = (time.monotonic(), busy, _own_cpu_seconds())
+            self()  # with no earlier sample, a call only samples
 
     def __call__(self) -> float | None:
         now = time.monotonic()

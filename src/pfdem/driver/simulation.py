@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from pfdem.driver.progress import Progress
 from pfdem.io.background import BackgroundWrites
 from pfdem.io.run_data import RunRecord, Snapshot, record_from_memory, snapshot_in_memory
-from pfdem.io.run_folder import FieldSpec, RunFolder
+from pfdem.io.run_folder import FieldSpec, RunFolder, series_columns
 from pfdem.scenarios.base import Scenario
 
 log = logging.getLogger(__name__)
@@ -53,11 +53,10 @@ row, its columns named in ``driver["series_columns"]``."""
 
 
 def series_table(rows: list[dict[str, float]]) -> tuple[list[str], NDArray[np.float64]]:
-    """The column names (every key of any row, in order of appearance, as series.csv has
-    them) and the rows as a float table, NaN where a row lacks a column (a row recorded by
-    an earlier version before a resume), which series.csv writes as it writes a missing
-    entry."""
-    columns = list(dict.fromkeys(k for row in rows for k in row))
+    """The column names (:func:`~pfdem.io.run_folder.series_columns`, as series.csv has
+    them) and the rows as a float table, NaN where a row lacks a column, which series.csv
+    writes as it writes a missing entry."""
+    columns = series_columns(rows)
     table = np.array(
         [[float(row.get(k, math.nan)) for k in columns] for row in rows], dtype=float
     ).reshape(len(rows), len(columns))
@@ -75,8 +74,13 @@ class TimeSchedule:
     interval: float
     next_time: float
 
+    @property
+    def due_from(self) -> float:
+        """The earliest time at which :meth:`due` is true (``next_time`` less round-off)."""
+        return self.next_time * (1.0 - 1e-12)
+
     def due(self, t: float) -> bool:
-        return t >= self.next_time * (1.0 - 1e-12)
+        return t >= self.due_from
 
     def advance(self, t: float) -> None:
         while self.next_time <= t * (1.0 + 1e-12):
@@ -300,9 +304,7 @@ class Simulation:
     def _soonest_output(self) -> float:
         """The earliest time at which one of the schedules is due (:meth:`TimeSchedule.due`):
         no schedule is due before it."""
-        return min(
-            s.next_time * (1.0 - 1e-12) for s in (self.series, self.snapshots, self.checkpoints)
-        )
+        return min(s.due_from for s in (self.series, self.snapshots, self.checkpoints))
 
     def run(self, fresh: bool = True, wait_for_files: bool = True) -> str:
         """Step to the end time; returns the stop reason once every file is written, or with

@@ -99,6 +99,12 @@ class FieldSpec:
     long_name: str
 
 
+def series_columns(rows: Sequence[Mapping[str, float]]) -> list[str]:
+    """The columns of ``series.csv``: every key of any row, in order of appearance (a row
+    without one, recorded by an earlier version before a resume, gets NaN there)."""
+    return list(dict.fromkeys(k for row in rows for k in row))
+
+
 class SeriesText:
     """The CSV text of a growing series (``series.csv``), keeping the lines of the rows it
     has formatted: :meth:`text` formats only rows after the last one it saw, as long as the
@@ -111,9 +117,7 @@ class SeriesText:
         self._last: Mapping[str, float] | None = None
 
     def text(self, rows: Sequence[Mapping[str, float]]) -> str:
-        # every column of any row, in order of appearance; a row without one (recorded by an
-        # earlier version, before a resume) gets NaN there
-        columns = list(dict.fromkeys(k for row in rows for k in row))
+        columns = series_columns(rows)
         done = self._count
         seen = done <= len(rows) and (done == 0 or rows[done - 1] is self._last)
         if columns != self._columns or not seen:

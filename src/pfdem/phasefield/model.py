@@ -214,10 +214,7 @@ class PhaseFieldModel(StepSizeRules, StateMeasures):
 
     def _contiguous_seen_c(self) -> NDArray[np.float64]:
         """:meth:`seen_c` as a C-contiguous float array (``c`` itself when it is one)."""
-        c = self.c
-        if self.redirect is None and c.dtype == np.float64 and c.flags.c_contiguous:
-            return c
-        return np.ascontiguousarray(self.seen_c(), dtype=float)
+        return _full_contiguous(self.seen_c(), self.grid.shape)
 
     # -- physics ----------------------------------------------------------------------------
     def tilt(self) -> NDArray[np.float64]:

@@ -128,11 +128,10 @@ class StepSizeRules:
         if max_abs_tilt is None:
             computed = self.eta.size or self._helmholtz is not None
             max_abs_tilt = self._max_abs_tilt() if computed else 0.0
+        tilt_max = max_abs_tilt if self.eta.size else 0.0
         if self._helmholtz is not None:
-            tilt_max = max_abs_tilt if self.eta.size else 0.0
             dt = self._accuracy_dt(max_abs_tilt)
         else:
-            tilt_max = max_abs_tilt if self.eta.size else 0.0
             dt = self._ladder_dt(tilt_max)
         if bound is None or dt <= bound:
             return dt
