@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import gc
 import logging
+import os
 import shlex
 import sys
 from collections.abc import Sequence
@@ -22,6 +23,14 @@ from pfdem.config import ConfigError
 from pfdem.io.lock import RunFolderError
 
 log = logging.getLogger("pfdem")
+
+ONE_BLAS_THREAD = ("OPENBLAS_NUM_THREADS", "1")
+"""Set for the ``pfdem`` command's process before NumPy is imported, unless the user set it:
+pfdem's linear algebra is sparse or compiled and caps OpenBLAS at one thread where it calls it
+(:mod:`pfdem.blas_threads`), but NumPy's and SciPy's OpenBLAS each start a pool at import whose
+threads spin: 0.23 s of CPU in a 0.5 s import of numpy, numba and scipy on two cores
+(docs/performance.md, "OpenBLAS's idle pools"), time the figure process and the output thread
+need."""
 
 
 def _add_run_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -252,9 +261,11 @@ def console_main() -> int:
     own, whose imports ``pfdem run`` keeps out of the cyclic garbage collector, and which
     exits with every object frozen (``gc.freeze``): the interpreter's exit then frees by
     reference count only, instead of a collection over every object of numba, scipy and
-    matplotlib (0.2-0.3 s measured)."""
+    matplotlib (0.2-0.3 s measured). Its OpenBLAS libraries start no thread pool
+    (:data:`ONE_BLAS_THREAD`, where the user has not set ``OPENBLAS_NUM_THREADS``)."""
     global _own_process
     _own_process = True
+    os.environ.setdefault(*ONE_BLAS_THREAD)
     try:
         return main()
     finally:
