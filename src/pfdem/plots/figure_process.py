@@ -7,10 +7,12 @@ before the run's own numba and scipy imports (:func:`start_early`, called by ``p
 the runner takes it with :func:`take_early`, or starts one itself); while the parent imports,
 builds the scenario and steps, the child imports matplotlib and draws a small figure into
 memory (fonts, the Agg canvas), then reads the scenario's name from its standard input
-(:meth:`FigureProcess.prepare`, once the parent has read the config) and imports that
-scenario's figure module. When a fresh run starts stepping the parent sends a preview, its
-initial state (:meth:`FigureProcess.preview`): the child builds the figures that can be built
-from it and draws them into memory (:mod:`pfdem.plots.prepared`) while the run steps. At the
+(:meth:`FigureProcess.prepare`, once the parent has read the config), imports that
+scenario's figure module and, while the parent builds the scenario, builds the figures that
+need nothing of the run (``frame_only``). When a fresh run starts stepping the parent sends a
+preview, its initial state (:meth:`FigureProcess.preview`): the child builds the figures that
+can be built from it and draws them into memory (:mod:`pfdem.plots.prepared`) while the run
+steps. At the
 end of the run the parent sends it the run folder and the
 :class:`~pfdem.io.run_data.RunRecord` (pickled) and the child finishes the prepared figures
 and draws the others with the same functions as
@@ -329,15 +331,20 @@ def main() -> int:
     if not scenario:  # closed before the run was set up
         return 0
     module = figure_module(scenario)
-    prepared: dict[int, DrawOne] = {}
+    figures = getattr(module, "FIGURES", ())
+
+    def waiting() -> bool:
+        return input_waiting(stdin)
+
+    # while the run builds its scenario: the figures that need no preview
+    prepared: dict[int, DrawOne] = prepare_figures(figures, None, waiting)
     while True:
         received = read_message(stdin)
         if received is None:  # the run stopped before its end
             return 0
         kind, data = received
         if kind == PREVIEW:
-            figures, preview = getattr(module, "FIGURES", ()), pickle.loads(data)
-            prepared = prepare_figures(figures, preview, lambda: input_waiting(stdin))
+            prepared |= prepare_figures(figures, pickle.loads(data), waiting, prepared)
             gc.freeze()  # the figures live to the end: no collection goes over them again
             continue
         if kind != DRAW:

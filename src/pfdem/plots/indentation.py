@@ -32,7 +32,7 @@ from matplotlib.patches import Rectangle
 from pfdem.analysis.regime import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 from pfdem.io.run_data import RunRecord, Snapshot
 from pfdem.plots.prepared import DrawOne, FigureSpec, finished_once
-from pfdem.plots.style import new_figure, save
+from pfdem.plots.style import fixed_ticks, new_figure, save
 
 DAY = 86400.0
 # fixed layouts (constrained layout measured every tick label at each save: half the cost)
@@ -81,7 +81,7 @@ def _displacement(record: RunRecord, out: Path) -> Path:
     return save(fig, out / "displacement.png")
 
 
-def _prepare_displacement(preview: RunRecord) -> DrawOne:
+def _prepare_displacement(preview: RunRecord | None) -> DrawOne:
     fig, ax = _displacement_frame()
     return finished_once(fig, partial(_displacement_data, ax), "displacement.png", _displacement)
 
@@ -140,7 +140,7 @@ def _saturation(record: RunRecord, out: Path) -> Path:
     return save(fig, out / "saturation.png")
 
 
-def _prepare_saturation(preview: RunRecord) -> DrawOne:
+def _prepare_saturation(preview: RunRecord | None) -> DrawOne:
     fig, ax, bands = _saturation_frame()
     return finished_once(fig, partial(_saturation_data, ax, bands), "saturation.png", _saturation)
 
@@ -198,6 +198,7 @@ def _fields_frame(snapshot: Snapshot) -> tuple[Figure, list[QuadMesh]]:
         ax.set_xlabel(f"{horizontal[0]} [µm]")
         ax.set_ylabel("z [µm]")
         ax.grid(False)
+        fixed_ticks(ax)  # the grid's extent: every draw of this map has these limits
         meshes.append(mesh)
     fig.suptitle(_time_title(snapshot))
     return fig, meshes
@@ -222,7 +223,9 @@ def _fields(record: RunRecord, out: Path) -> Path:
     return save(fig, out / "fields.png")
 
 
-def _prepare_fields(preview: RunRecord) -> DrawOne:
+def _prepare_fields(preview: RunRecord | None) -> DrawOne:
+    if preview is None:
+        raise ValueError("the fields map is built on the preview's grid: a preview is needed")
     fig, meshes = _fields_frame(preview.last_snapshot)
 
     def fill(record: RunRecord) -> bool:
@@ -232,8 +235,8 @@ def _prepare_fields(preview: RunRecord) -> DrawOne:
 
 
 FIGURES = (
-    FigureSpec(_displacement, 0.10, _prepare_displacement, 0.06),
-    FigureSpec(_saturation, 0.11, _prepare_saturation, 0.065),
+    FigureSpec(_displacement, 0.10, _prepare_displacement, 0.06, frame_only=True),
+    FigureSpec(_saturation, 0.11, _prepare_saturation, 0.065, frame_only=True),
     FigureSpec(_fields, 0.53, _prepare_fields, 0.21),
 )
 """The figures in the order :func:`draw` writes them, each with its draw time [s] and, once

@@ -13,7 +13,10 @@ only what changed to draw: the main job's fields map is finished in 0.21 s of CP
 
 A figure module lists its figures as ``FIGURES``, one :class:`FigureSpec` each, in the order its
 ``draw`` writes them. A figure with ``prepare`` (``prepare(preview) -> finish``, ``finish
-(record, out) -> Path``) is prepared; the others are drawn as they are without a preview.
+(record, out) -> Path``) is prepared; the others are drawn as they are without a preview. A
+figure whose frame does not depend on the run (``frame_only``: a time series' axes and labels)
+is prepared before the preview comes, while the run still builds its scenario and the figure
+process would otherwise wait (``prepare(None)``).
 A prepared figure is finished to the same pixels as ``draw`` on the same record (tested in
 ``tests/unit/plots/test_prepared_figures.py``); ``finish`` draws afresh what it cannot
 update (another grid).
@@ -23,7 +26,7 @@ from __future__ import annotations
 
 import sys
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -47,29 +50,39 @@ class FigureSpec:
     """Draws the figure from a record alone."""
     seconds: float
     """Its measured draw time [s] (balances two drawers, :mod:`pfdem.plots.drawers`)."""
-    prepare: Callable[[RunRecord], DrawOne] | None = None
-    """Builds the figure from a preview and draws it into memory; returns its ``finish``."""
+    prepare: Callable[[RunRecord | None], DrawOne] | None = None
+    """Builds the figure from a preview (None for a ``frame_only`` one) and draws it into
+    memory; returns its ``finish``."""
     finish_seconds: float | None = None
     """The measured time of ``finish`` once prepared [s] (``seconds`` when None)."""
+    frame_only: bool = False
+    """``prepare`` uses nothing of the preview (it is called with None, before the preview)."""
 
 
 def prepare_figures(
-    figures: Sequence[FigureSpec], preview: RunRecord, stop: Callable[[], bool] = lambda: False
+    figures: Sequence[FigureSpec],
+    preview: RunRecord | None,
+    stop: Callable[[], bool] = lambda: False,
+    done: Collection[int] = (),
 ) -> dict[int, DrawOne]:
     """``finish`` of each figure that has ``prepare``, by index, the figure that saves the
-    most time first; before each, ``stop()`` (the record has come: the rest is drawn afresh,
-    no later than by waiting for their preparation). A figure whose preparation fails is
-    drawn afresh at the end; its traceback goes to the error output (the run shows it),
-    since a failure here is a bug of the figure, not of the run."""
+    most time first, leaving out those in ``done`` (prepared already); with ``preview`` None
+    only the ``frame_only`` ones. Before each, ``stop()`` (the record, or the preview, has
+    come: the rest is drawn afresh, no later than by waiting for their preparation). A
+    figure whose preparation fails is drawn afresh at the end; its traceback goes to the
+    error output (the run shows it), since a failure here is a bug of the figure, not of
+    the run."""
     prepared: dict[int, DrawOne] = {}
     for index in sorted(range(len(figures)), key=lambda i: -_saved_seconds(figures[i])):
         figure = figures[index]
-        if figure.prepare is None:
+        if figure.prepare is None or index in done:
+            continue
+        if preview is None and not figure.frame_only:
             continue
         if stop():
             break
         try:
-            prepared[index] = figure.prepare(preview)
+            prepared[index] = figure.prepare(None if figure.frame_only else preview)
         except Exception:
             sys.stderr.write(f"preparing {figure.draw.__name__} from the preview failed:\n")
             traceback.print_exc()

@@ -19,8 +19,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FixedLocator
 from numpy.typing import NDArray
 
 from pfdem.io.atomic import atomic_path
@@ -84,6 +86,15 @@ def new_figure(
             fig.subplots_adjust(**margins)
         axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
+
+
+def fixed_ticks(ax: Axes) -> None:
+    """Fix ``ax``'s major ticks where its locators put them for its current limits, for axes
+    whose limits no later change moves: each draw then skips the locators (a tenth of a
+    redraw of the indentation fields map; the same ticks, so the same pixels)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        low, high = axis.get_view_interval()
+        axis.set_major_locator(FixedLocator(axis.get_major_locator().tick_values(low, high)))
 
 
 class _Capture:

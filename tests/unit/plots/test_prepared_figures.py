@@ -140,3 +140,39 @@ def test_a_failing_preparation_leaves_the_figure_to_be_drawn_afresh(
     assert prepared == {}
     assert "preparing _displacement from the preview failed" in capsys.readouterr().err
     assert drawing_functions(figures, prepared) == [(indentation._displacement, 0.1)]
+
+
+def test_without_a_preview_only_the_frame_only_figures_are_prepared(record: RunRecord) -> None:
+    frame_only = [k for k, f in enumerate(indentation.FIGURES) if f.frame_only]
+    assert frame_only == [0, 1]  # the time series: their axes need nothing of the run
+    early = prepare_figures(indentation.FIGURES, None)
+    assert sorted(early) == frame_only
+    preview = preview_record(record.scenario, record.first_snapshot)
+    later = prepare_figures(indentation.FIGURES, preview, done=early)
+    assert sorted(later) == [2]  # the others are not built twice
+
+
+def test_a_frame_only_figure_prepared_without_a_preview_finishes_to_a_fresh_draw(
+    record: RunRecord, tmp_path: Path
+) -> None:
+    for k, figure in enumerate(indentation.FIGURES):
+        if not figure.frame_only:
+            continue
+        assert figure.prepare is not None
+        fresh, finished = tmp_path / f"fresh{k}", tmp_path / f"finished{k}"
+        fresh.mkdir()
+        finished.mkdir()
+        finish = figure.prepare(None)
+        _assert_same_figure(figure.draw(record, fresh), finish(record, finished))
+
+
+def test_the_maps_fixed_ticks_are_the_locators_ticks(
+    record: RunRecord, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    fields = indentation.FIGURES[-1]
+    (tmp_path / "fixed").mkdir()
+    (tmp_path / "located").mkdir()
+    fixed = fields.draw(record, tmp_path / "fixed")
+    monkeypatch.setattr(indentation, "fixed_ticks", lambda ax: None)
+    located = fields.draw(record, tmp_path / "located")
+    _assert_same_figure(located, fixed)
