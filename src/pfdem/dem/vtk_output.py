@@ -14,6 +14,7 @@ network), with cell data ``normal_force_n``, ``tangential_force_n``, ``overlap_a
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pfdem.io.vtk_series import pvd_text
+from pfdem.io.vtk_xml import VTK_LINE, VTK_POLY_LINE, VTK_POLYGON, write_unstructured_grid
 
 if TYPE_CHECKING:
     from pfdem.dem.system import DEMSystem
@@ -30,18 +32,18 @@ __all__ = ["DEMFrame", "write_dem_frame_vtk", "write_dem_vtk", "write_pvd"]
 
 
 def _write(stem: Path, xy: np.ndarray, cells: list[list[int]], tid: int, data: dict) -> Path:
-    from pyevtk.hl import unstructuredGridToVTK
-
+    """``<stem>.vtu``: the ``cells`` (point indices) of type ``tid`` on the points ``xy`` (z =
+    0), cell data ``data`` as float64 (:func:`pfdem.io.vtk_xml.write_unstructured_grid`)."""
     connectivity = np.asarray([k for c in cells for k in c], dtype=np.int64)
     offsets = np.cumsum([len(c) for c in cells]).astype(np.int64)
-    x = np.ascontiguousarray(xy[:, 0], dtype=np.float64)
-    y = np.ascontiguousarray(xy[:, 1], dtype=np.float64)
-    written = unstructuredGridToVTK(
-        str(stem), x, y, np.zeros_like(x), connectivity, offsets,
-        np.full(len(cells), tid, dtype=np.uint8),
-        cellData={k: np.ascontiguousarray(v, dtype=np.float64) for k, v in data.items()},
+    points = np.zeros((len(xy), 3))
+    points[:, :2] = xy
+    path = stem.with_name(stem.name + ".vtu")
+    write_unstructured_grid(
+        path, points, connectivity, offsets, np.full(len(cells), tid, dtype=np.uint8),
+        {k: np.asarray(v, dtype=np.float64) for k, v in data.items()},
     )  # fmt: skip
-    return Path(written)
+    return Path(os.path.abspath(path))
 
 
 @dataclass(frozen=True)
@@ -172,8 +174,6 @@ def write_dem_vtk(system: DEMSystem, stem: str | Path) -> tuple[Path, Path]:
 
 def write_dem_frame_vtk(frame: DEMFrame, stem: str | Path) -> tuple[Path, Path]:
     """Write the bodies and contacts of ``frame`` as :func:`write_dem_vtk` does."""
-    from pyevtk.vtk import VtkLine, VtkPolygon, VtkPolyLine
-
     stem = Path(stem)
     cells: list[list[int]] = []
     start = 0
@@ -181,7 +181,7 @@ def write_dem_frame_vtk(frame: DEMFrame, stem: str | Path) -> tuple[Path, Path]:
         cells.append(list(range(start, start + int(count))))
         start += int(count)
     bodies = _write(
-        stem.with_name(stem.name + "_bodies"), frame.vertices_m, cells, VtkPolygon.tid,
+        stem.with_name(stem.name + "_bodies"), frame.vertices_m, cells, VTK_POLYGON,
         {
             "body": np.arange(frame.n_bodies),
             "wall": frame.wall.astype(float),
@@ -206,9 +206,9 @@ def write_dem_frame_vtk(frame: DEMFrame, stem: str | Path) -> tuple[Path, Path]:
     }
     if not lines:  # VTK readers want at least one cell: a degenerate line of zero force
         lines, data = [[0, 1]], {k: np.zeros(1) for k in data}
-        tid = VtkLine.tid
+        tid = VTK_LINE
     else:
-        tid = VtkPolyLine.tid
+        tid = VTK_POLY_LINE
     network = _write(stem.with_name(stem.name + "_contacts"), xy, lines, tid, data)
     return bodies, network
 

@@ -23,12 +23,12 @@ import secrets
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from xml.etree import ElementTree
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.io.atomic import TMP_MARK, atomic_path, write_text
+from pfdem.io.vtk_xml import quote_attr, write_image_data
 
 FIELD_SERIES = "snapshots"
 """The series of the field snapshots: ``snapshot_NNNN.vti`` indexed by ``snapshots.pvd``."""
@@ -68,7 +68,7 @@ def update_pvd(folder: Path, series: str, time_s: float, file_name: str) -> Path
 
 def pvd_text(entries: Iterable[tuple[float, str]]) -> str:
     """A ParaView collection (.pvd) of (time in s, file relative to the .pvd) entries."""
-    rows = (f'    <DataSet timestep="{t!r}" part="0" file={quoteattr(f)}/>' for t, f in entries)
+    rows = (f'    <DataSet timestep="{t!r}" part="0" file={quote_attr(f)}/>' for t, f in entries)
     lines = [
         '<?xml version="1.0"?>',
         '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
@@ -105,9 +105,8 @@ def write_image_vtk(
     cell_data: Mapping[str, NDArray[np.float64]],
 ) -> Path:
     """Write ``snapshot_NNNN.vti`` (cell data on the snapshot's uniform grid, 2-D grids as one
-    layer of cells) and index it in ``snapshots.pvd``; return the file."""
-    from pyevtk.hl import imageToVTK
-
+    layer of cells: :func:`pfdem.io.vtk_xml.write_image_data`) and index it in
+    ``snapshots.pvd``; return the file."""
     spatial = [v for k, v in coords.items() if k != "phase"]
     spacing = [float(v[1] - v[0]) if v.size > 1 else 1.0 for v in spatial]
     origin = [float(v[0] - s / 2) for v, s in zip(spatial, spacing, strict=True)]
@@ -116,10 +115,7 @@ def write_image_vtk(
         origin.append(0.0)
     target = folder / series_file_name(FIELD_SERIES, index, ".vti")
     with atomic_path(target) as tmp:
-        written = imageToVTK(
-            str(tmp), origin=tuple(origin), spacing=tuple(spacing), cellData=dict(cell_data)
-        )
-        Path(written).replace(tmp)
+        write_image_data(tmp, origin, spacing, cell_data)
     update_pvd(folder, FIELD_SERIES, time_s, target.name)
     return target
 
