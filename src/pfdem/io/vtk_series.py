@@ -28,7 +28,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pfdem.io.atomic import TMP_MARK, atomic_path, write_text
-from pfdem.io.vtk_xml import quote_attr, write_image_data
 
 FIELD_SERIES = "snapshots"
 """The series of the field snapshots: ``snapshot_NNNN.vti`` indexed by ``snapshots.pvd``."""
@@ -68,6 +67,8 @@ def update_pvd(folder: Path, series: str, time_s: float, file_name: str) -> Path
 
 def pvd_text(entries: Iterable[tuple[float, str]]) -> str:
     """A ParaView collection (.pvd) of (time in s, file relative to the .pvd) entries."""
+    from pfdem.io.vtk_xml import quote_attr  # here, not on the run's import path
+
     rows = (f'    <DataSet timestep="{t!r}" part="0" file={quote_attr(f)}/>' for t, f in entries)
     lines = [
         '<?xml version="1.0"?>',
@@ -107,6 +108,8 @@ def write_image_vtk(
     """Write ``snapshot_NNNN.vti`` (cell data on the snapshot's uniform grid, 2-D grids as one
     layer of cells: :func:`pfdem.io.vtk_xml.write_image_data`) and index it in
     ``snapshots.pvd``; return the file."""
+    from pfdem.io.vtk_xml import write_image_data
+
     spatial = [v for k, v in coords.items() if k != "phase"]
     spacing = [float(v[1] - v[0]) if v.size > 1 else 1.0 for v in spatial]
     origin = [float(v[0] - s / 2) for v, s in zip(spatial, spacing, strict=True)]
