@@ -287,3 +287,16 @@ def test_the_vtk_writers_do_not_import_xml_sax():
 def test_bad_input_is_refused_by_name(tmp_path, call, message):
     with pytest.raises(ValueError, match=message):
         call(tmp_path / "f")
+
+
+def test_a_name_with_markup_characters_is_escaped(tmp_path):
+    """pyevtk wrote such names raw (invalid XML); here they read back as given."""
+    from xml.etree import ElementTree
+
+    name = 'c<1> & "d"'
+    write_image_data(tmp_path / "f.vti", (0, 0, 0), (1, 1, 1), {name: np.zeros((2, 1, 1))})
+    lines = (tmp_path / "f.vti").read_bytes().split(b"\n")
+    arrays = [ElementTree.fromstring(line) for line in lines if line.startswith(b"<DataArray")]
+    cell_data = next(line for line in lines if line.startswith(b"<CellData"))
+    assert [a.get("Name") for a in arrays] == [name]
+    assert ElementTree.fromstring(cell_data + b"</CellData>").get("Scalars") == name
