@@ -319,8 +319,7 @@ def write_netcdf(
     Written with netCDF4 directly: importing xarray (with pandas and the dask it probes for
     when writing) took 2 s of a 4 s run. Float variables get ``_FillValue = NaN`` like
     xarray's; a variable named as its only dimension is that dimension's coordinate, so
-    ``xr.open_dataset`` reads the file back as the same Dataset. The values go in through
-    :func:`_put_values` (the same file, 1.1 ms less CPU per main-job snapshot).
+    ``xr.open_dataset`` reads the file back as the same Dataset.
     """
     import netCDF4
 
@@ -337,33 +336,8 @@ def write_netcdf(
             fill = np.nan if np.issubdtype(array.dtype, np.floating) else None
             var = nc.createVariable(name, array.dtype, dims, fill_value=fill)
             var.setncatts(dict(var_attrs))
-            _put_values(var, array, var_attrs)
+            var[...] = array
         nc.setncatts(dict(attrs))
-
-
-PUT_DIRECTLY = True
-"""Write whole arrays through ``netCDF4.Variable._put`` where it is safe (:func:`_put_values`);
-False: through ``var[...] = values`` only (the tests compare the two files byte for byte)."""
-_PACKING_ATTRS = frozenset({"scale_factor", "add_offset", "least_significant_digit"})
-
-
-def _put_values(var: Any, array: NDArray[Any], var_attrs: Mapping[str, Any]) -> None:
-    """``var[...] = array`` for a whole numeric array, without netCDF4's slicing in Python.
-
-    ``Variable.__setitem__`` works out start, count and stride from the key in Python
-    (``_StartCountStride``, ~0.1 ms a call) and copies the array before calling ``_put``, which
-    writes them with one ``nc_put_vara``; for a whole array with no packing attributes
-    (``scale_factor`` ...) both give the same file, byte for byte, and the direct call takes
-    1.1 ms less CPU per main-job snapshot of 8 variables (``benchmarks/snapshot_writes.py``).
-    ``_put`` is netCDF4's own (private, unchanged through 1.x): where it is missing, or the
-    array is not a plain non-empty numeric one, the public assignment is used.
-    """
-    put = getattr(var, "_put", None) if PUT_DIRECTLY else None
-    plain = array.ndim > 0 and array.size > 0 and array.dtype.kind in "fiu"
-    if put is None or not plain or not _PACKING_ATTRS.isdisjoint(var_attrs):
-        var[...] = array
-    else:
-        put(np.ascontiguousarray(array), [0] * array.ndim, list(array.shape), [1] * array.ndim)
 
 
 def _as_3d(values: NDArray[np.float64]) -> NDArray[np.float64]:
