@@ -157,6 +157,20 @@ def free_cores() -> float:
     return cores - others
 
 
+def allowed_cores() -> int:
+    """CPUs this process may run on (its affinity mask where the OS has one, else the core
+    count), whatever other processes do: the rule for the run's figure process and its second
+    drawer. Unlike a parallel kernel, whose threads wait for the slowest one, an independent
+    process loses nothing to a busy machine but its fair share, and the figures drawn beside
+    the run beat drawing them after it at every load measured on two cores, none, one core
+    busy, two busy loops (docs/performance.md, "The figure process at any load"); on one
+    allowed core they only add the child's start-up."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def usable_cores() -> int:
     """Whole cores this process may use: ``floor(free + SPARE_CORE_MARGIN)`` of
     :func:`free_cores` (the rule for kernel threads and for the run's figure process)."""

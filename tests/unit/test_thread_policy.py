@@ -153,3 +153,16 @@ def test_the_module_primes_its_estimator_at_import():
     code = "from pfdem import thread_policy as tp; print(tp.other_process_load._sample is not None)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "True"
+
+
+def test_allowed_cores_is_the_affinity_mask_not_the_load(monkeypatch):
+    import os
+
+    monkeypatch.setattr(tp, "free_cores", lambda: 0.0)  # a saturated machine
+    if hasattr(os, "sched_getaffinity"):
+        assert tp.allowed_cores() == len(os.sched_getaffinity(0))
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3})
+        assert tp.allowed_cores() == 1
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 6)
+    assert tp.allowed_cores() == 6

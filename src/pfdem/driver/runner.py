@@ -40,7 +40,7 @@ from pfdem.io.run_folder import (
 )
 from pfdem.scenarios import scenario_class
 from pfdem.scenarios.base import Scenario
-from pfdem.thread_policy import usable_cores
+from pfdem.thread_policy import allowed_cores
 
 if TYPE_CHECKING:
     from pfdem.plots.figure_process import FigureProcess
@@ -101,14 +101,14 @@ def _figure_process(config: Config, figures_in_child: bool) -> FigureProcess | N
     """The child that will draw the figures, started now (or taken from ``pfdem run``'s
     :func:`~pfdem.plots.figure_process.start_early`) so that its imports overlap the run
     (:mod:`pfdem.plots.figure_process`); None to draw them in this process: when asked so,
-    or when no second core is free (:func:`~pfdem.thread_policy.usable_cores`, the rule of
-    the kernel threads; on a loaded machine the child would only compete with the run for a
-    core and add its own start-up).
+    or when this process may run on one core only (:func:`~pfdem.thread_policy.allowed_cores`:
+    there the child would only add its own start-up; on a busy machine with two cores or more
+    it still gets its share and the figures come sooner).
     """
     from pfdem.plots.figure_process import FigureProcess, take_early
 
     early = take_early()
-    if not (figures_in_child and config.output.figures) or usable_cores() < 2:
+    if not (figures_in_child and config.output.figures) or allowed_cores() < 2:
         if early is not None:
             early.close()
         return None
@@ -244,10 +244,10 @@ def run_scenario(
 
     A folder holding another run is refused (:class:`RunFolderOccupiedError`) unless
     ``force``; with ``force`` its run files are replaced once the new scenario is built.
-    Files in it that are not part of a run are left alone. ``figures_in_child``: where a
-    second core is free, draw the figures in a child interpreter started before the scenario
-    is built (:mod:`pfdem.plots.figure_process`; what ``pfdem run`` does), so that its
-    imports overlap the run; the figures are the same.
+    Files in it that are not part of a run are left alone. ``figures_in_child``: where this
+    process may run on two cores, draw the figures in a child interpreter started before the
+    scenario is built (:mod:`pfdem.plots.figure_process`; what ``pfdem run`` does), so that
+    its imports overlap the run; the figures are the same.
     """
     path = Path(out) if out is not None else default_out_dir(config)
     created = not path.exists()

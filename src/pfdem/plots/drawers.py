@@ -2,7 +2,7 @@
 
 The figure process (:mod:`pfdem.plots.figure_process`) has imported matplotlib and drawn its
 warm-up figure when the run hands it the record; the run's own process only waits for files
-then, so where a second core is free the figures can be split between two drawers. A figure
+then, so where it may run on two cores the figures can be split between two drawers. A figure
 module that lists its figures as ``FIGURES`` (:class:`~pfdem.plots.prepared.FigureSpec`, in
 the order its ``draw`` writes them; their measured times are used only to balance the two
 lists) is drawn by :func:`draw_in_two`: the process ``os.fork()``s (a copy of the warmed-up

@@ -17,10 +17,10 @@ end of the run the parent sends it the run folder and the
 :class:`~pfdem.io.run_data.RunRecord` (pickled) and the child finishes the prepared figures
 and draws the others with the same functions as
 :func:`~pfdem.plots.run_figures.draw_finished_run`, so the figures are byte-identical to
-the parent's. Where the parent's thread policy counts two usable cores at the hand-over
-(:func:`~pfdem.thread_policy.usable_cores`; the parent only waits for files then) the child
-forks a second drawer and the two split the figures (:mod:`pfdem.plots.drawers`), else it
-draws them alone. The parent process never imports matplotlib.
+the parent's. Where the parent may run on two cores
+(:func:`~pfdem.thread_policy.allowed_cores`; it only waits for files at the hand-over) the
+child forks a second drawer and the two split the figures (:mod:`pfdem.plots.drawers`), else
+it draws them alone. The parent process never imports matplotlib.
 :meth:`FigureProcess.start_drawing` hands the record over from a thread and returns at once
 (the parent waits for the run's last files meanwhile); :meth:`FigureProcess.finish_drawing`
 waits for the figures.
@@ -164,16 +164,16 @@ class FigureProcess:
     ) -> None:
         """Hand the run over to the child (from a thread) and return at once; the figures
         are on disk when :meth:`finish_drawing` returns. ``drawers``: 2 to split the figures
-        between two processes, 1 for one; None: 2 where
-        :func:`~pfdem.thread_policy.usable_cores` counts two cores now."""
+        between two processes, 1 for one; None: 2 where this process may run on two cores
+        (:func:`~pfdem.thread_policy.allowed_cores`)."""
         child = self._child
         if child is None:
             raise FigureProcessError("the figure process has already been used or closed")
         self._child = None
         if drawers is None:
-            from pfdem.thread_policy import usable_cores
+            from pfdem.thread_policy import allowed_cores
 
-            drawers = 2 if usable_cores() >= 2 else 1
+            drawers = 2 if allowed_cores() >= 2 else 1
         payload = pickle.dumps((str(run_dir), record, drawers), protocol=pickle.HIGHEST_PROTOCOL)
         preview, self._preview = self._preview, None
         self._drawing = _Exchange(child, message(DRAW, payload), after=preview)
@@ -361,14 +361,14 @@ _early: FigureProcess | None = None
 
 
 def start_early() -> None:
-    """Start a figure process for the run that this command is about to set up, where a
-    second core is free (:func:`~pfdem.thread_policy.usable_cores`); the runner takes it
+    """Start a figure process for the run that this command is about to set up, where this
+    process may run on two cores (:func:`~pfdem.thread_policy.allowed_cores`); the runner takes it
     (:func:`take_early`). Called first thing by ``pfdem run``, so that the child's
     matplotlib import runs beside the run's own imports."""
     global _early
-    from pfdem.thread_policy import usable_cores
+    from pfdem.thread_policy import allowed_cores
 
-    if _early is not None or usable_cores() < 2:
+    if _early is not None or allowed_cores() < 2:
         return
     try:
         _early = FigureProcess()

@@ -76,7 +76,7 @@ def test_the_figure_process_gets_the_run_before_the_last_files_are_written(tmp_p
     monkeypatch.setattr(FigureProcess, "preview", previewed)
     monkeypatch.setattr(FigureProcess, "start_drawing", started)
     monkeypatch.setattr(FigureProcess, "finish_drawing", finished)
-    monkeypatch.setattr(runner, "usable_cores", lambda: 2)
+    monkeypatch.setattr(runner, "allowed_cores", lambda: 2)
     pfdem.run(EXAMPLE, out, SHORT, figures_in_child=True)
     assert events == [
         "preview",
@@ -120,7 +120,7 @@ def test_a_failed_last_write_fails_the_run_and_stops_the_figure_process(
 
     monkeypatch.setattr(FigureProcess, "close", closing)
     monkeypatch.setattr(Simulation, "wait_for_files", full)
-    monkeypatch.setattr(runner, "usable_cores", lambda: cores)
+    monkeypatch.setattr(runner, "allowed_cores", lambda: cores)
     with pytest.raises(OSError, match="No space left"):
         pfdem.run(EXAMPLE, tmp_path / "run", SHORT, figures_in_child=True)
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())

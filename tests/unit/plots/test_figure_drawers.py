@@ -205,7 +205,7 @@ def test_a_failing_figure_of_the_second_drawer_reaches_the_run(run_dir: Path, tm
 
 
 @pytest.mark.parametrize("cores", [1, 2])
-def test_the_parent_asks_for_two_drawers_only_with_two_usable_cores(
+def test_the_parent_asks_for_two_drawers_only_with_two_allowed_cores(
     cores: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     payloads: list[bytes] = []
@@ -219,7 +219,7 @@ def test_the_parent_asks_for_two_drawers_only_with_two_usable_cores(
             child.kill()
             child.wait()
 
-    monkeypatch.setattr(thread_policy, "usable_cores", lambda: cores)
+    monkeypatch.setattr(thread_policy, "allowed_cores", lambda: cores)
     monkeypatch.setattr(figure_process, "_Exchange", Kept)
     FigureProcess("indentation").start_drawing(tmp_path, None)
     header, payload = payloads[0].split(b"\n", 1)

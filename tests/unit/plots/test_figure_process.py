@@ -25,7 +25,7 @@ def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_
         raise AssertionError("the parent drew the figures itself")
 
     monkeypatch.setattr(run_figures, "draw_finished_run", not_here)
-    monkeypatch.setattr(runner, "usable_cores", lambda: 2)
+    monkeypatch.setattr(runner, "allowed_cores", lambda: 2)
     child = pfdem.run(EXAMPLE, tmp_path / "child", SHORT, figures_in_child=True).out_dir
     monkeypatch.undo()
     here = pfdem.run(EXAMPLE, tmp_path / "here", SHORT).out_dir
@@ -38,7 +38,7 @@ def test_the_child_draws_the_same_figures_and_the_parent_never_imports_them(tmp_
 
 
 def test_without_a_free_core_the_run_draws_its_figures_itself(tmp_path, monkeypatch):
-    monkeypatch.setattr(runner, "usable_cores", lambda: 1)
+    monkeypatch.setattr(runner, "allowed_cores", lambda: 1)
     out = pfdem.run(EXAMPLE, tmp_path / "run", SHORT, figures_in_child=True).out_dir
     assert json.loads((out / "meta.json").read_text())["figures_drawn_by"] == "run process"
     assert sorted((out / "figures").iterdir())
@@ -79,7 +79,7 @@ def test_pfdem_run_never_imports_matplotlib_in_its_own_process(tmp_path):
     script = (
         "import sys\n"
         "import pfdem.driver.runner as runner\n"
-        "runner.usable_cores = lambda: 2  # the child draws, whatever the machine's load\n"
+        "runner.allowed_cores = lambda: 2  # the child draws, whatever the machine's cores\n"
         "from pfdem.cli import main\n"
         f"code = main(['run', {str(EXAMPLE)!r}, '--out', {str(tmp_path / 'run')!r}, "
         f"'--no-progress', *{['--set=' + s for s in SHORT]!r}])\n"
@@ -97,7 +97,7 @@ def test_pfdem_run_starts_its_figure_process_before_numba_and_it_draws_the_same(
     script = (
         "import json, sys\n"
         "import pfdem.thread_policy as policy\n"
-        "policy.usable_cores = lambda: 2  # a free core, whatever the machine's load\n"
+        "policy.allowed_cores = lambda: 2  # two cores, whatever the machine's\n"
         "import pfdem.plots.figure_process as fp\n"
         "init, started = fp.FigureProcess.__init__, []\n"
         "def spy(self, scenario=None):\n"
@@ -125,7 +125,7 @@ def test_pfdem_run_starts_its_figure_process_before_numba_and_it_draws_the_same(
 def test_an_early_figure_process_is_killed_when_the_run_draws_no_figures(tmp_path, monkeypatch):
     import pfdem.plots.figure_process as figure_process
 
-    monkeypatch.setattr("pfdem.thread_policy.usable_cores", lambda: 2)
+    monkeypatch.setattr("pfdem.thread_policy.allowed_cores", lambda: 2)
     figure_process.start_early()
     early = figure_process._early
     assert early is not None and early._child is not None
@@ -147,7 +147,7 @@ def test_a_run_refused_for_bad_input_stops_its_early_figure_process(tmp_path, mo
         init(self, scenario)
         started.append(self)
 
-    monkeypatch.setattr("pfdem.thread_policy.usable_cores", lambda: 2)
+    monkeypatch.setattr("pfdem.thread_policy.allowed_cores", lambda: 2)
     monkeypatch.setattr(FigureProcess, "__init__", spy)
     bad = ["--set", "run.end_time_s=-1"]
     assert main(["run", str(EXAMPLE), "--out", str(tmp_path / "run"), *bad]) == 2
