@@ -42,10 +42,9 @@ from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     _blocks,
     _factor,
-    _inverse,
     _solve,
-    rcm_envelope,
 )
+from pfdem.envelope_order import inverse_order, rcm_envelope
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
@@ -93,7 +92,7 @@ def old_change(grid: Grid, kappa: np.ndarray, dt: float) -> tuple:
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.arange(n) - first + 1, out=start[1:])
     values, failed = _factor_row_by_row(
-        system.indptr, system.indices, system.data, _inverse(order), first, start
+        system.indptr, system.indices, system.data, inverse_order(order), first, start
     )
     assert failed == -1
     return (*_blocks(values, first, start), order)
@@ -141,7 +140,7 @@ def parts(grid: Grid, maps: list[np.ndarray], steps: list[float], rounds: int) -
             start = time.process_time()
             order, first, _ = rcm_envelope(system)
             timed("both: rcm_envelope (SciPy's RCM, first columns)", start)
-            position = _inverse(order)
+            position = inverse_order(order)
             n = first.size
             begin = np.zeros(n + 1, dtype=np.int64)
             np.cumsum(np.arange(n) - first + 1, out=begin[1:])

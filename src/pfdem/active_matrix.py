@@ -158,6 +158,24 @@ def _assemble(
     return index, indptr, indices, data, diagonal
 
 
+@numba.njit(cache=True)
+def _restricted(
+    diffusivity: NDArray[np.float64],
+    areas: NDArray[np.float64],
+    strides: NDArray[np.int64],
+    sizes: NDArray[np.int64],
+    spacing: float,
+    harmonic: bool,
+    index_type: NDArray[np.int32],
+) -> tuple[
+    NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], NDArray[np.float64], NDArray[np.int64]
+]:
+    """:func:`_transmissibilities` then :func:`_assemble` in one compiled call (one cache
+    load in a fresh process instead of two: ~4 ms, docs/performance.md)."""
+    t = _transmissibilities(diffusivity, areas, strides, sizes, spacing, harmonic)
+    return _assemble(t, strides, index_type)
+
+
 @dataclass(frozen=True)
 class FaceGeometry:
     """A grid's face areas laid out per cell for :func:`active_diffusion_matrix`: ``areas[a,
@@ -201,16 +219,16 @@ def active_diffusion_matrix(
     """
     values = checked_diffusivity(grid, diffusivity, face_mean)
     faces = FaceGeometry.of(grid) if geometry is None else geometry
-    t = _transmissibilities(
+    index_type = np.zeros(0, dtype=np.int32 if 7 * grid.size < 2**31 - 1 else np.int64)
+    index, indptr, indices, data, diagonal = _restricted(
         np.ascontiguousarray(values, dtype=np.float64).ravel(),
         faces.areas,
         faces.strides,
         faces.sizes,
         faces.spacing,
         face_mean == "harmonic",
+        index_type,
     )
-    index_type = np.zeros(0, dtype=np.int32 if 7 * grid.size < 2**31 - 1 else np.int64)
-    index, indptr, indices, data, diagonal = _assemble(t, faces.strides, index_type)
     m = index.size
     matrix = sp.csr_matrix((data, indices, indptr), shape=(m, m))
     matrix.has_canonical_format = True

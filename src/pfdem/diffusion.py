@@ -41,7 +41,8 @@ from numpy.typing import NDArray
 from pfdem.active_matrix import FaceGeometry, active_diffusion_matrix
 from pfdem.amg_diffusion import AMGConjugateGradient
 from pfdem.blas_threads import limited_blas_threads
-from pfdem.envelope_cholesky import EnvelopeCholesky, rcm_envelope
+from pfdem.envelope_cholesky import EnvelopeCholesky
+from pfdem.envelope_order import rcm_envelope
 from pfdem.grid import Grid
 from pfdem.lagged_factor import (
     LaggedFactor,
@@ -252,7 +253,7 @@ class DirectLUSolver(DiffusionSolver):
 
     ``V - θΔt K`` is symmetric positive definite (``K`` symmetric negative semi-definite,
     ``V > 0``). In reverse Cuthill-McKee order its envelope is measured
-    (:func:`pfdem.envelope_cholesky.rcm_envelope`); when the RMS envelope width is at most
+    (:func:`pfdem.envelope_order.rcm_envelope`); when the RMS envelope width is at most
     :attr:`envelope_width_limit` the factorisation is
     :class:`~pfdem.envelope_cholesky.EnvelopeCholesky` (compiled, fill only inside the
     envelope). Measured on the §2 indentation systems (2 cores, minimum of 30): RMS width

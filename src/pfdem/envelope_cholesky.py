@@ -26,7 +26,8 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from pfdem.envelope_order import inverse_order, rcm_envelope
 
 
 class NotPositiveDefiniteError(ArithmeticError):
@@ -333,44 +334,25 @@ def _implicit_step(
 
 
 @numba.njit(cache=True)
-def _first_columns(
-    indptr: NDArray[np.int32], indices: NDArray[np.int32], position: NDArray[np.int64]
-) -> NDArray[np.int64]:
-    """First column of each row of the matrix permuted by ``position`` (row ``r`` is row
-    ``position[r]``, likewise the columns), read from the unpermuted CSR arrays."""
-    n = position.size
-    first = np.arange(n)
-    for row in range(n):
-        i = position[row]
-        for p in range(indptr[row], indptr[row + 1]):
-            j = position[indices[p]]
-            if j < first[i]:
-                first[i] = j
-    return first
-
-
-def rcm_envelope(
-    matrix: sp.spmatrix,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], int]:
-    """Reverse Cuthill-McKee order of a symmetric ``matrix``, the first column of each row in
-    that order and Σ_i (i - f_i)², read from the unpermuted matrix (0.2 ms on Table 2's
-    system, against 0.9 ms to build the permuted matrix and read it)."""
-    csr = matrix if isinstance(matrix, sp.csr_matrix) else sp.csr_matrix(matrix)
-    order = np.asarray(reverse_cuthill_mckee(csr, symmetric_mode=True), dtype=np.int64)
-    first = _first_columns(csr.indptr, csr.indices, _inverse(order))
-    return order, first, _work(first)
-
-
-def _inverse(order: NDArray[np.int64]) -> NDArray[np.int64]:
-    position = np.empty_like(order)
-    position[order] = np.arange(order.size)
-    return position
-
-
-def _work(first: NDArray[np.int64]) -> int:
-    """Σ_i (i - f_i)², the envelope's factorisation work (twice the multiply-adds)."""
-    width = np.arange(first.size) - first
-    return int(np.sum(width.astype(np.float64) ** 2))
+def _factor_blocks(
+    indptr: NDArray[np.int32],
+    indices: NDArray[np.int32],
+    data: NDArray[np.float64],
+    position: NDArray[np.int64],
+    first: NDArray[np.int64],
+    start: NDArray[np.int64],
+) -> tuple[
+    int, int, NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]
+]:
+    """:func:`_factor` then :func:`_blocks` in one compiled call: ``(failed pivot or -1,
+    entries of L, *blocks)`` (empty blocks when a pivot failed). One entry point instead of
+    two is one cache load fewer in a fresh process (3-7 ms, docs/performance.md)."""
+    values, failed = _factor(indptr, indices, data, position, first, start)
+    if failed >= 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return failed, values.size, empty, empty, np.zeros(0), np.zeros((0, 10))
+    bfirst, bstart, joint, tri = _blocks(values, first, start)
+    return -1, values.size, bfirst, bstart, joint, tri
 
 
 class EnvelopeCholesky:
@@ -399,7 +381,7 @@ class EnvelopeCholesky:
         np.cumsum(np.arange(n) - first + 1, out=start[1:])
         self.shape = (n, n)
         self.order = order
-        self._position = _inverse(order)
+        self._position = inverse_order(order)
         self._first = first
         self._start = start
         self._source_pattern = (csr.indptr, csr.indices)
@@ -408,7 +390,7 @@ class EnvelopeCholesky:
     def _factorise(self, data: NDArray[np.float64]) -> None:
         """The numeric phase: ``L`` of the stored pattern with entries ``data``."""
         indptr, indices = self._source_pattern
-        values, failed = _factor(
+        failed, nnz, *blocks = _factor_blocks(
             indptr,
             indices,
             np.asarray(data, dtype=np.float64),
@@ -421,8 +403,8 @@ class EnvelopeCholesky:
                 f"envelope Cholesky: pivot {failed} of {self.shape[0]} is not positive "
                 "(matrix not SPD)"
             )
-        self._nnz = int(values.size)
-        self._blocks = _blocks(values, self._first, self._start)
+        self._nnz = int(nnz)
+        self._blocks = tuple(blocks)
 
     def refactorised(self, matrix: sp.spmatrix) -> EnvelopeCholesky | None:
         """The factorisation of ``matrix``, reusing this factor's order and envelope (only the

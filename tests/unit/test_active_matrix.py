@@ -8,7 +8,8 @@ import scipy.sparse as sp
 
 from pfdem.active_matrix import FaceGeometry, active_diffusion_matrix
 from pfdem.diffusion import DirectLUSolver, make_diffusion_solver
-from pfdem.envelope_cholesky import EnvelopeCholesky, rcm_envelope
+from pfdem.envelope_cholesky import EnvelopeCholesky
+from pfdem.envelope_order import rcm_envelope
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 

@@ -13,12 +13,12 @@ from pfdem.diffusion import DirectLUSolver, make_diffusion_solver
 from pfdem.envelope_cholesky import (
     EnvelopeCholesky,
     NotPositiveDefiniteError,
+    _blocks,
     _factor,
-    _first_columns,
-    _inverse,
-    rcm_envelope,
+    _factor_blocks,
     scattered_lower,
 )
+from pfdem.envelope_order import first_columns, inverse_order, rcm_envelope
 from pfdem.grid import Grid
 from pfdem.operators import diffusion_matrix
 
@@ -196,11 +196,11 @@ def test_four_row_factor_is_the_row_by_row_factor_to_the_bit(case):
         order = np.arange(a.shape[0], dtype=np.int64)
         if case == "random":
             order = np.random.default_rng(2).permutation(a.shape[0]).astype(np.int64)
-        position = _inverse(order)
-        first = _first_columns(a.indptr, a.indices, position)
+        position = inverse_order(order)
+        first = first_columns(a.indptr, a.indices, position)
     else:
         order, first, _ = rcm_envelope(a)
-        position = _inverse(order)
+        position = inverse_order(order)
     n = first.size
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.arange(n) - first + 1, out=start[1:])
@@ -209,6 +209,11 @@ def test_four_row_factor_is_the_row_by_row_factor_to_the_bit(case):
     got, failed = _factor(*args)
     assert failed == failed_expected == -1
     np.testing.assert_array_equal(got.view(np.int64), expected.view(np.int64))
+    # the factorisation's one compiled call: the same L, regrouped by _blocks
+    failed, nnz, *blocks = _factor_blocks(*args)
+    assert failed == -1 and nnz == got.size
+    for merged, separate in zip(blocks, _blocks(got, first, start), strict=True):
+        np.testing.assert_array_equal(merged, separate)
 
 
 def test_four_row_factor_reports_the_same_failed_pivot():
@@ -216,8 +221,8 @@ def test_four_row_factor_reports_the_same_failed_pivot():
     a[37, 37] = -1.0
     a = a.tocsr()
     position = np.arange(61, dtype=np.int64)
-    first = _first_columns(a.indptr, a.indices, position)
+    first = first_columns(a.indptr, a.indices, position)
     start = np.zeros(62, dtype=np.int64)
     np.cumsum(np.arange(61) - first + 1, out=start[1:])
     args = (a.indptr, a.indices, a.data, position, first, start)
-    assert _factor(*args)[1] == _factor_row_by_row(*args)[1] == 37
+    assert _factor(*args)[1] == _factor_row_by_row(*args)[1] == _factor_blocks(*args)[0] == 37

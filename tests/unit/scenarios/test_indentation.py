@@ -11,7 +11,13 @@ from pfdem.config import ConfigError, load_config
 from pfdem.phasefield.activity import solid_activity
 from pfdem.phasefield.front import front_positions, front_positions_array
 from pfdem.scenarios.indentation.config import paper_label_to_si
-from pfdem.scenarios.indentation.kernels import film_start_update, lowest_front, reset_well
+from pfdem.scenarios.indentation.kernels import (
+    activity_with_control,
+    bands_and_activity,
+    film_start_update,
+    lowest_front,
+    reset_well,
+)
 from pfdem.scenarios.indentation.scenario import Indentation, regime
 from pfdem.scenarios.indentation.zones import (
     IndentationCells,
@@ -93,11 +99,26 @@ def test_compiled_bookkeeping_matches_the_array_versions(examples_dir):
     assert np.ptp(reference[scenario.zones.film]) > 0  # the control is acting
     np.testing.assert_allclose(model.solid_activity, reference, rtol=1e-14)
     start = scenario.zones.film_start
+    seen = set()
     for shift in (0.0, 0.9, -0.9, 1.2, -1.7):
         front = scenario.front + shift
         expected = film_start_rows(scenario.cells, front, start)
         got = film_start_update(front, start, scenario.cells.film, scenario.cells.well_start, 1.0)
         np.testing.assert_array_equal(got, expected)
+        # the one-call version of the step: the same bands, a_s on them, and whether they moved
+        cells, grid_shape = scenario.cells, scenario.grid.shape
+        args = (scenario.applied_activity, scenario.control_per_cell)
+        bands, changed, a_s = bands_and_activity(
+            front, start, grid_shape, cells.film, cells.well_start, 1.0, *args
+        )
+        np.testing.assert_array_equal(bands, expected)
+        assert changed == (not np.array_equal(expected, start))
+        seen.add(changed)
+        separate = activity_with_control(
+            grid_shape, cells.radius, cells.film, cells.well_start, expected, front, *args
+        )
+        np.testing.assert_array_equal(a_s, separate)
+    assert seen == {False, True}  # bands kept and moved
     scenario.after_step()
     assert scenario.sat_well_now == pytest.approx(scenario.well_saturation(), rel=1e-12)
     assert scenario.sat_film_now == pytest.approx(scenario.film_saturation(), rel=1e-12)
@@ -136,6 +157,7 @@ def test_lowest_front_is_nanmin():
     assert lowest_front(front, 4) == np.nanmin(front[:4]) == 3.25
     assert lowest_front(front, 6) == 1.0
     assert np.isnan(lowest_front(np.full(3, np.nan), 3))
+    assert np.isnan(lowest_front(front, 0))
 
 
 def test_regime_thresholds():

@@ -1,5 +1,7 @@
 """Compiled per-step bookkeeping of the indenter test: a_s with front control, and the film
-and well saturations, each one pass over the cells that matter.
+and well saturations, each one pass over the cells that matter (the film bands and a_s in one
+call, :func:`bands_and_activity`: a fresh process loads each compiled entry point from the
+cache, 3-15 ms apiece).
 
 Same quantities as :func:`pfdem.scenarios.indentation.zones.activity_map` and the scenario's
 saturation measures (the array versions stay the reference: the tests compare them); on the
@@ -86,6 +88,33 @@ def film_start_update(
 
 
 @numba.njit(cache=True)
+def bands_and_activity(
+    front: NDArray[np.float64],
+    previous: NDArray[np.int64],
+    shape: tuple[int, int],
+    film: int,
+    well_start: int,
+    hysteresis: float,
+    base_activity: float,
+    control_per_cell: float,
+) -> tuple[NDArray[np.int64], bool, NDArray[np.float64]]:
+    """:func:`film_start_update` then :func:`activity_with_control` on its bands, in one
+    call (one cache load in a fresh process instead of two, ~8 ms, docs/performance.md):
+    ``(film_start, changed, a_s)``, ``changed`` whether ``film_start`` differs from
+    ``previous`` in any column (``radius`` = ``previous.size``)."""
+    start = film_start_update(front, previous, film, well_start, hysteresis)
+    changed = False
+    for i in range(previous.size):
+        if start[i] != previous[i]:
+            changed = True
+            break
+    activity = activity_with_control(
+        shape, previous.size, film, well_start, start, front, base_activity, control_per_cell
+    )
+    return start, changed, activity
+
+
+@numba.njit(cache=True)
 def saturations(
     c: NDArray[np.float64],
     eta: NDArray[np.float64],
@@ -125,16 +154,12 @@ def saturations(
     return sat_well, sat_film
 
 
-@numba.njit(cache=True)
 def lowest_front(front: NDArray[np.float64], radius: int) -> float:
-    """``nanmin(front[:radius])`` (NaN when every column is NaN), without NumPy's
-    per-call overhead (~6 µs a step)."""
-    lowest = np.nan
-    for i in range(radius):
-        z = front[i]
-        if z < lowest or (np.isnan(lowest) and not np.isnan(z)):
-            lowest = z
-    return lowest
+    """``nanmin(front[:radius])`` (NaN when every column is NaN or ``radius`` is 0) without
+    NumPy's all-NaN warning: ``fmin`` skips NaN, and NaN is its identity. NumPy, not
+    compiled: ~2 µs a step, where a kernel's cache load costs ~6 ms in a fresh process
+    (docs/performance.md)."""
+    return float(np.fmin.reduce(front[:radius], initial=np.nan))
 
 
 @numba.njit(cache=True)

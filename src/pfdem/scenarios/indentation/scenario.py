@@ -34,8 +34,7 @@ from pfdem.scenarios.base import Scenario
 from pfdem.scenarios.common import build_model, phase_field_parameters, scaling_for
 from pfdem.scenarios.indentation.config import IndentationSection
 from pfdem.scenarios.indentation.kernels import (
-    activity_with_control,
-    film_start_update,
+    bands_and_activity,
     front_measures,
     lowest_front,
     reset_well,
@@ -156,11 +155,17 @@ class Indentation(Scenario):
     # -- geometry updates -------------------------------------------------------------------
     def _update_maps(self) -> None:
         self.front = front_positions(self.model.eta[0], axis=1)
-        previous = self.zones.film_start
-        start = film_start_update(
-            self.front, previous, self.cells.film, self.cells.well_start, FILM_HYSTERESIS_CELLS
+        start, changed, activity = bands_and_activity(
+            self.front,
+            self.zones.film_start,
+            self.grid.shape,
+            self.cells.film,
+            self.cells.well_start,
+            FILM_HYSTERESIS_CELLS,
+            self.applied_activity,
+            self.control_per_cell,
         )
-        if start is not previous and not np.array_equal(start, previous):
+        if changed:
             self.zones = build_zones(self.cells, start)
             self.model.set_diffusivity(
                 self.scaling.diffusivity_to_internal(
@@ -169,19 +174,7 @@ class Indentation(Scenario):
                     )
                 )
             )
-        radius = self.cells.radius
-        self.model.set_solid_activity(
-            activity_with_control(
-                self.grid.shape,
-                radius,
-                self.cells.film,
-                self.cells.well_start,
-                self.zones.film_start,
-                self.front,
-                self.applied_activity,
-                self.control_per_cell,
-            )
-        )
+        self.model.set_solid_activity(activity)
 
     def _evacuate(self) -> None:
         model = self.model
