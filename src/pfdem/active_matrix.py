@@ -171,7 +171,7 @@ def _restricted(
     NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], NDArray[np.float64], NDArray[np.int64]
 ]:
     """:func:`_transmissibilities` then :func:`_assemble` in one compiled call (one cache
-    load in a fresh process instead of two: ~4 ms, docs/performance.md)."""
+    load in a fresh process instead of two: 7.4 against 3.9 + 5.8 ms, docs/performance.md)."""
     t = _transmissibilities(diffusivity, areas, strides, sizes, spacing, harmonic)
     return _assemble(t, strides, index_type)
 

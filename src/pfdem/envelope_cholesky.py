@@ -346,7 +346,7 @@ def _factor_blocks(
 ]:
     """:func:`_factor` then :func:`_blocks` in one compiled call: ``(failed pivot or -1,
     entries of L, *blocks)`` (empty blocks when a pivot failed). One entry point instead of
-    two is one cache load fewer in a fresh process (3-7 ms, docs/performance.md)."""
+    two: one cache load in a fresh process (8.9 against 5.8 + 4.4 ms, docs/performance.md)."""
     values, failed = _factor(indptr, indices, data, position, first, start)
     if failed >= 0:
         empty = np.zeros(0, dtype=np.int64)

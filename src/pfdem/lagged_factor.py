@@ -71,18 +71,19 @@ def _shifted_matvec(
     return y
 
 
+@numba.njit(cache=True)
 def _shifted_data(
     data: NDArray[np.float64],
     scale: float,
     positions: NDArray[np.intp],
     diagonal: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """``scale * data``, then ``diagonal[i]`` added at ``positions[i]`` (one per row). NumPy,
-    not compiled: called once per factorisation (~25 µs on the main job's 26 039 entries),
-    where a compiled kernel's cache load costs 3-8 ms in a fresh process (docs/performance.md);
-    the same two roundings per entry."""
-    out = scale * data
-    out[positions] += diagonal
+    """``scale * data``, then ``diagonal[i]`` added at ``positions[i]`` (in one pass each)."""
+    out = np.empty(data.size)
+    for p in range(data.size):
+        out[p] = scale * data[p]
+    for i in range(positions.size):
+        out[positions[i]] += diagonal[i]
     return out
 
 

@@ -1,7 +1,7 @@
 """Compiled per-step bookkeeping of the indenter test: a_s with front control, and the film
 and well saturations, each one pass over the cells that matter (the film bands and a_s in one
 call, :func:`bands_and_activity`: a fresh process loads each compiled entry point from the
-cache, 3-15 ms apiece).
+cache, 3-9 ms apiece).
 
 Same quantities as :func:`pfdem.scenarios.indentation.zones.activity_map` and the scenario's
 saturation measures (the array versions stay the reference: the tests compare them); on the
@@ -99,9 +99,10 @@ def bands_and_activity(
     control_per_cell: float,
 ) -> tuple[NDArray[np.int64], bool, NDArray[np.float64]]:
     """:func:`film_start_update` then :func:`activity_with_control` on its bands, in one
-    call (one cache load in a fresh process instead of two, ~8 ms, docs/performance.md):
-    ``(film_start, changed, a_s)``, ``changed`` whether ``film_start`` differs from
-    ``previous`` in any column (``radius`` = ``previous.size``)."""
+    call: ``(film_start, changed, a_s)``, ``changed`` whether ``film_start`` differs from
+    ``previous`` in any column (``radius`` = ``previous.size``). One cache load in a fresh
+    process instead of two (5.0 against 3.7 + 3.1 ms) and one dispatch a step
+    (docs/performance.md)."""
     start = film_start_update(front, previous, film, well_start, hysteresis)
     changed = False
     for i in range(previous.size):
@@ -154,12 +155,16 @@ def saturations(
     return sat_well, sat_film
 
 
+@numba.njit(cache=True)
 def lowest_front(front: NDArray[np.float64], radius: int) -> float:
-    """``nanmin(front[:radius])`` (NaN when every column is NaN or ``radius`` is 0) without
-    NumPy's all-NaN warning: ``fmin`` skips NaN, and NaN is its identity. NumPy, not
-    compiled: ~2 µs a step, where a kernel's cache load costs ~6 ms in a fresh process
-    (docs/performance.md)."""
-    return float(np.fmin.reduce(front[:radius], initial=np.nan))
+    """``nanmin(front[:radius])`` (NaN when every column is NaN), without NumPy's
+    per-call overhead (~6 µs a step)."""
+    lowest = np.nan
+    for i in range(radius):
+        z = front[i]
+        if z < lowest or (np.isnan(lowest) and not np.isnan(z)):
+            lowest = z
+    return lowest
 
 
 @numba.njit(cache=True)

@@ -122,12 +122,26 @@ def build_zones(cells: IndentationCells, film_start: NDArray[np.int64]) -> Zones
 def diffusivity_map(
     zones: Zones, film_diffusivity: float, pore_factor: float
 ) -> NDArray[np.float64]:
-    """κ_c: film value in the film, ``pore_factor`` × that in tube and well, 0 elsewhere.
-    NumPy, not compiled: ~22 µs per map change, where a kernel's cache load costs ~3 ms in a
-    fresh process (docs/performance.md)."""
-    out = np.zeros(zones.film.shape)
-    out[zones.film] = film_diffusivity
-    out[zones.tube | zones.well] = pore_factor * film_diffusivity
+    """κ_c: film value in the film, ``pore_factor`` × that in tube and well, 0 elsewhere."""
+    return _fill_map(zones.film, zones.tube, zones.well, film_diffusivity, pore_factor)
+
+
+@numba.njit(cache=True)
+def _fill_map(
+    film: NDArray[np.bool_],
+    tube: NDArray[np.bool_],
+    well: NDArray[np.bool_],
+    film_diffusivity: float,
+    pore_factor: float,
+) -> NDArray[np.float64]:
+    pore = pore_factor * film_diffusivity
+    out = np.zeros(film.shape)
+    for r in range(film.shape[0]):
+        for z in range(film.shape[1]):
+            if tube[r, z] or well[r, z]:
+                out[r, z] = pore
+            elif film[r, z]:
+                out[r, z] = film_diffusivity
     return out
 
 
