@@ -1,5 +1,7 @@
 """Compiled per-step bookkeeping of the indenter test: a_s with front control, and the film
-and well saturations, each one pass over the cells that matter.
+and well saturations, each one pass over the cells that matter (the film bands and a_s in one
+call, :func:`bands_and_activity`: a fresh process loads each compiled entry point from the
+cache, 3-9 ms apiece).
 
 Same quantities as :func:`pfdem.scenarios.indentation.zones.activity_map` and the scenario's
 saturation measures (the array versions stay the reference: the tests compare them); on the
@@ -83,6 +85,34 @@ def film_start_update(
         target = np.rint(front[i] - film / 2.0)
         out[i] = 0 if np.isnan(target) else min(max(int(target), 0), top)
     return out
+
+
+@numba.njit(cache=True)
+def bands_and_activity(
+    front: NDArray[np.float64],
+    previous: NDArray[np.int64],
+    shape: tuple[int, int],
+    film: int,
+    well_start: int,
+    hysteresis: float,
+    base_activity: float,
+    control_per_cell: float,
+) -> tuple[NDArray[np.int64], bool, NDArray[np.float64]]:
+    """:func:`film_start_update` then :func:`activity_with_control` on its bands, in one
+    call: ``(film_start, changed, a_s)``, ``changed`` whether ``film_start`` differs from
+    ``previous`` in any column (``radius`` = ``previous.size``). One cache load in a fresh
+    process instead of two (5.0 against 3.7 + 3.1 ms) and one dispatch a step
+    (docs/performance.md)."""
+    start = film_start_update(front, previous, film, well_start, hysteresis)
+    changed = False
+    for i in range(previous.size):
+        if start[i] != previous[i]:
+            changed = True
+            break
+    activity = activity_with_control(
+        shape, previous.size, film, well_start, start, front, base_activity, control_per_cell
+    )
+    return start, changed, activity
 
 
 @numba.njit(cache=True)
