@@ -6,7 +6,8 @@ Runs ``pfdem run examples/indentation.toml --out OUT_DIR --force --no-progress``
 process (as the ``pfdem`` command does: :func:`pfdem.cli.console_main`) with the runner's
 stages wrapped, then prints, from the interpreter's start: the end of ``pfdem.cli``'s import,
 the run's imports, the scenario's build (numba's first cached call falls in it), the
-stepping, the wait for the figures, and the CPU time of each kind of write of the output
+stepping, the hand-over of the record to the figure process, the wait for the last queued
+files, the wait for the figures, and the CPU time of each kind of write of the output
 thread (``pfdem.io.background``: with the GIL held, it is time the stepping waits for).
 """
 
@@ -48,6 +49,8 @@ def _wrap_the_run() -> dict[str, object]:
     mark("run's imports done")
     wrap(runner, "build_scenario", "scenario build")
     wrap(simulation.Simulation, "run", "stepping")
+    wrap(FigureStep, "start", "figures handed over")
+    wrap(simulation.Simulation, "wait_for_files", "wait for the last files")
     wrap(FigureStep, "finish", "wait for the figures")
     cpu: dict[str, float] = collections.defaultdict(float)
     count: collections.Counter[str] = collections.Counter()
