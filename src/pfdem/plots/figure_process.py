@@ -1,19 +1,19 @@
 """Draw a run's figures in a child interpreter that starts with the run.
 
-``pfdem run`` spends about a second importing matplotlib and loading its fonts before it
-can draw, and the drawing itself is pure Python. :class:`FigureProcess` starts a child
+``pfdem run`` spends about a second importing matplotlib and loading its fonts before it can
+draw, and the drawing itself is pure Python. :class:`FigureProcess` starts a child
 interpreter (``python -m pfdem.plots.figure_process``) at the beginning of the command,
 before the run's own numba and scipy imports (:func:`start_early`, called by ``pfdem run``;
-the runner takes it with :func:`take_early`, or starts one itself); while the parent imports,
-builds the scenario and steps, the child imports matplotlib and draws a small figure into
-memory (fonts, the Agg canvas), then reads the scenario's name from its standard input
-(:meth:`FigureProcess.prepare`, once the parent has read the config), imports that
-scenario's figure module and, while the parent builds the scenario, builds the figures that
-need nothing of the run (``frame_only``). When a fresh run starts stepping the parent sends a
-preview, its initial state (:meth:`FigureProcess.preview`): the child builds the figures that
-can be built from it and draws them into memory (:mod:`pfdem.plots.prepared`) while the run
-steps. At the
-end of the run the parent sends it the run folder and the
+the runner takes it with :func:`take_early`, or starts one itself); while the parent
+imports, builds the scenario and steps, the child imports matplotlib, draws a small figure
+into memory (fonts, the Agg canvas) if nothing is waiting for it yet, then reads the
+scenario's name from its standard input (:meth:`FigureProcess.prepare`, once the parent has
+read the config), imports that scenario's figure module and, while the parent builds the
+scenario, builds the figures that need nothing of the run (``frame_only``). When a fresh run
+starts stepping the parent sends a preview, its initial state
+(:meth:`FigureProcess.preview`): the child builds the figures that can be built from it and
+draws them into memory (:mod:`pfdem.plots.prepared`) while the run steps. At the end of the
+run the parent sends it the run folder and the
 :class:`~pfdem.io.run_data.RunRecord` (pickled) and the child finishes the prepared figures
 and draws the others with the same functions as
 :func:`~pfdem.plots.run_figures.draw_finished_run`, so the figures are byte-identical to
@@ -304,8 +304,9 @@ def import_figure_modules() -> None:
         import pfdem.plots.run_figures  # noqa: F401
 
 
-def _warm_up() -> None:
-    """Draw a small figure into memory: loads the fonts and the Agg canvas once."""
+def _warm_up() -> bool:
+    """Draw a small figure into memory: loads the fonts and the Agg canvas once (35 ms of
+    CPU that the first figure drawn afterwards no longer spends); True."""
     import io
 
     from pfdem.plots.style import new_figure
@@ -313,6 +314,7 @@ def _warm_up() -> None:
     fig, axes = new_figure(width=1.0, height=1.0, margins={})
     axes[0][0].set_title("µ η κ 0.5")
     fig.savefig(io.BytesIO(), format="png", dpi=20)
+    return True
 
 
 def main() -> int:
@@ -324,20 +326,24 @@ def main() -> int:
     from pfdem.plots.prepared import DrawOne, prepare_figures
     from pfdem.plots.run_figures import figure_module
 
-    _warm_up()
     # unbuffered: nothing is read ahead that input_waiting would miss
     stdin = open(sys.stdin.fileno(), "rb", buffering=0, closefd=False)  # noqa: SIM115
+
+    def waiting() -> bool:
+        return input_waiting(stdin)
+
+    # The warm-up only fills time the child would wait anyway: with the scenario or a
+    # message already waiting, the first figure it builds loads the fonts instead.
+    warmed = not waiting() and _warm_up()
     scenario = stdin.readline().decode().strip()
     if not scenario:  # closed before the run was set up
         return 0
     module = figure_module(scenario)
     figures = getattr(module, "FIGURES", ())
-
-    def waiting() -> bool:
-        return input_waiting(stdin)
-
     # while the run builds its scenario: the figures that need no preview
     prepared: dict[int, DrawOne] = prepare_figures(figures, None, waiting)
+    if not (warmed or prepared or waiting()):
+        _warm_up()
     while True:
         received = read_message(stdin)
         if received is None:  # the run stopped before its end
