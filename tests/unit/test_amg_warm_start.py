@@ -8,7 +8,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from pfdem.bench.phasefield import film_source, packing_map
+from pfdem.bench.diffusion_solve import film_source, packing_map
 from pfdem.diffusion import AMGSolver, make_diffusion_solver
 from pfdem.grid import Grid
 from pfdem.multigrid import MAX_COARSE, VCyclePreconditioner, conjugate_gradient

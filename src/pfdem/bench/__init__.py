@@ -17,7 +17,7 @@ import numpy as np
 
 _BENCHMARKS: dict[str, str] = {
     "allen_cahn_step": "pfdem.bench.phasefield:allen_cahn_benchmark",
-    "diffusion_solve": "pfdem.bench.phasefield:diffusion_benchmark",
+    "diffusion_solve": "pfdem.bench.diffusion_solve:diffusion_benchmark",
     "cost_growth": "pfdem.bench.phasefield:growth_benchmark",
     "imex_bm7": "pfdem.bench.imex:imex_bm7_benchmark",
     "dem_step": "pfdem.bench.dem:dem_benchmark",

@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from pfdem.bench.phasefield import packing_map
+from pfdem.bench.diffusion_solve import packing_map
 from pfdem.diffusion import make_diffusion_solver
 from pfdem.grid import Grid
 from pfdem.phasefield.model import PhaseFieldModel, PhaseFieldParameters

@@ -11,7 +11,7 @@ Three comparisons, each reported as ratios ``t_peer / t_pfdem`` (above 1: pfdem 
    py-pde's), with the goal of issue 11, ``t_py-pde / t_pfdem`` ≥ :data:`IMEX_GOAL`,
    stated per resolution.
 2. ``peer_stiff_diffusion`` — 100 implicit steps (Δt = 1) on the stiff packing map
-   (:func:`pfdem.bench.phasefield.packing_map`: κ_c = 0 in grains, 1 in the film, 100 in
+   (:func:`pfdem.bench.diffusion_solve.packing_map`: κ_c = 0 in grains, 1 in the film, 100 in
    the pore) at 256², 512², 1024²; the max difference of the solutions is stated first.
    pfdem's step is stated against its memory floor (the factor read once per step at the
    same-size copy rate). FiPy at 1024² and py-pde at 512² and 1024² take minutes per run:
@@ -256,7 +256,7 @@ def stiff_floor(n: int) -> dict[str, Any]:
     nnz(L+U) × 16 B, value + index; envelope Cholesky: its values twice, forward and
     backward) at the copy rate of an array of the factor's size, both measured now.
     ``step_s`` is the best of 5 steps."""
-    from pfdem.bench.phasefield import packing_map
+    from pfdem.bench.diffusion_solve import packing_map
     from pfdem.bench.timing import best_time, copy_bandwidth_bytes_per_s
     from pfdem.diffusion import make_diffusion_solver
     from pfdem.grid import Grid

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import pfdem.bench as bench
-from pfdem.bench.phasefield import allen_cahn_benchmark, packing_map
+from pfdem.bench.diffusion_solve import packing_map
+from pfdem.bench.phasefield import allen_cahn_benchmark
 from pfdem.cli import main
 
 
