@@ -14,11 +14,10 @@ machine from outside (other work, ``yes > /dev/null &``) to see the choice under
 from __future__ import annotations
 
 import os
-import resource
-import subprocess
 import sys
 import tempfile
-import time
+
+from pfdem.bench.startup import timed_command
 
 _FORCED_RUN = """
 import sys
@@ -34,18 +33,11 @@ sys.exit(cli.console_main())
 
 
 def one_run(cores: int) -> tuple[float, float]:
-    """Wall and CPU time [s] of one main job with the choice forced to ``cores``."""
+    """Wall and CPU time [s] of one main job with the choice forced to ``cores``
+    (:func:`pfdem.bench.startup.timed_command`)."""
     out = os.path.join(tempfile.mkdtemp(), "run")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-c", _FORCED_RUN.format(cores=cores, out=out)],
-        check=True,
-        capture_output=True,
-    )
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    command = [sys.executable, "-c", _FORCED_RUN.format(cores=cores, out=out)]
+    wall, cpu, _ = timed_command(command)
     return wall, cpu
 
 

@@ -35,10 +35,11 @@ SAMPLE_INTERVAL_S = 0.5
 
 FIRST_INTERVAL_S = 0.05
 """The first estimate of a process may come from an interval this short (its first sample
-is taken when this module is imported, at the start of ``pfdem``): the first decisions of a
-run (whether to start the figure process) fall on it instead of on the 1-minute load
-average, which still counts the runs that have just ended (back to back, the main job read a
-load of 1.3 on an idle machine and drew its figures itself: 0.7 s against 0.27 s)."""
+is taken when this module is imported, at the start of ``pfdem``): a run's first kernel-thread
+decisions fall on it instead of on the 1-minute load average, which still counts the runs
+that have just ended. It was made for the figure-process decision (back to back, the main job
+read a load of 1.3 on an idle machine and drew its figures itself: 0.7 s against 0.27 s),
+which now follows :func:`allowed_cores` and reads no load at all."""
 
 STALE_AFTER_S = 10.0
 """A sample older than this is not used (the load it measured is history)."""
@@ -173,7 +174,8 @@ def allowed_cores() -> int:
 
 def usable_cores() -> int:
     """Whole cores this process may use: ``floor(free + SPARE_CORE_MARGIN)`` of
-    :func:`free_cores` (the rule for kernel threads and for the run's figure process)."""
+    :func:`free_cores` (the rule for kernel threads; the run's figure process follows
+    :func:`allowed_cores`)."""
     return math.floor(free_cores() + SPARE_CORE_MARGIN)
 
 

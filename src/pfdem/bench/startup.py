@@ -125,7 +125,7 @@ def library_floor_s(repeats: int = REPEATS) -> float:
     return best
 
 
-def _timed(command: list[str]) -> tuple[float, float, str]:
+def timed_command(command: list[str]) -> tuple[float, float, str]:
     """Wall and CPU time (user + system of the command and its figure process) of one run,
     and its error output."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -193,10 +193,10 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         for _ in range(1 if quick else REPEATS):
-            wall, cpu, _ = _timed(_command(quick, out))
+            wall, cpu, _ = timed_command(_command(quick, out))
             walls.append(wall)
             cpus.append(cpu)
-        _, _, report = _timed(_command(quick, out, importtime=True))
+        _, _, report = timed_command(_command(quick, out, importtime=True))
         floor = library_floor_s(1 if quick else REPEATS)
         summary = json.loads((out / "summary.json").read_text())
         meta = json.loads((out / "meta.json").read_text())

@@ -341,10 +341,11 @@ def write_netcdf(
 
 
 def _as_3d(values: NDArray[np.float64]) -> NDArray[np.float64]:
-    values = np.ascontiguousarray(values, dtype=float)
-    if values.ndim == 2:
-        values = values[:, :, None]
-    return np.asfortranarray(values)
+    """``values`` as float, a 2-D grid as one layer of cells (a view where it is float
+    already; :func:`pfdem.io.vtk_xml.write_image_data` writes each array in Fortran order
+    itself)."""
+    values = np.asarray(values, dtype=float)
+    return values[:, :, None] if values.ndim == 2 else values
 
 
 def base_meta(

@@ -304,9 +304,9 @@ def import_figure_modules() -> None:
         import pfdem.plots.run_figures  # noqa: F401
 
 
-def _warm_up() -> bool:
+def _warm_up() -> None:
     """Draw a small figure into memory: loads the fonts and the Agg canvas once (35 ms of
-    CPU that the first figure drawn afterwards no longer spends); True."""
+    CPU that the first figure drawn afterwards no longer spends)."""
     import io
 
     from pfdem.plots.style import new_figure
@@ -314,7 +314,6 @@ def _warm_up() -> bool:
     fig, axes = new_figure(width=1.0, height=1.0, margins={})
     axes[0][0].set_title("µ η κ 0.5")
     fig.savefig(io.BytesIO(), format="png", dpi=20)
-    return True
 
 
 def main() -> int:
@@ -334,7 +333,9 @@ def main() -> int:
 
     # The warm-up only fills time the child would wait anyway: with the scenario or a
     # message already waiting, the first figure it builds loads the fonts instead.
-    warmed = not waiting() and _warm_up()
+    warmed = not waiting()
+    if warmed:
+        _warm_up()
     scenario = stdin.readline().decode().strip()
     if not scenario:  # closed before the run was set up
         return 0
