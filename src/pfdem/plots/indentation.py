@@ -24,15 +24,17 @@ from typing import Any, NamedTuple
 
 import matplotlib.colors as mcolors
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.collections import QuadMesh
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.text import Text
 
 from pfdem.analysis.regime import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 from pfdem.io.run_data import RunRecord, Snapshot
 from pfdem.plots.prepared import DrawOne, FigureSpec, finished_once
-from pfdem.plots.style import fixed_ticks, new_figure, save
+from pfdem.plots.style import InView, PlainPowers, fixed_ticks, new_figure, save
 
 DAY = 86400.0
 # fixed layouts (constrained layout measured every tick label at each save: half the cost)
@@ -184,7 +186,15 @@ def _time_title(snapshot: Snapshot) -> str:
     return f"t = {snapshot.time_s / DAY:.3g} day"
 
 
-def _fields_frame(snapshot: Snapshot) -> tuple[Figure, list[QuadMesh]]:
+class _FieldsMap(NamedTuple):
+    """The fields map's figure and what its data changes: the meshes and the title."""
+
+    fig: Figure
+    meshes: list[QuadMesh]
+    title: Text
+
+
+def _fields_frame(snapshot: Snapshot) -> _FieldsMap:
     """The four maps of ``snapshot`` with their colour bars."""
     horizontal, x, z = _grid(snapshot)
     fig, axes = new_figure(2, 2, width=5.0, height=2.6, margins=_MAP_MARGINS)
@@ -193,15 +203,30 @@ def _fields_frame(snapshot: Snapshot) -> tuple[Figure, list[QuadMesh]]:
         if label.startswith("c "):
             ax.set_facecolor("0.75")  # shows through where the solid is masked
         mesh = ax.pcolormesh(x, z, values.T, shading="nearest", **options)
-        fig.colorbar(mesh, ax=ax, label=label)
+        bar = fig.colorbar(mesh, ax=ax, label=label)
+        if isinstance(mesh.norm, mcolors.LogNorm):  # its locators return six decades of ticks
+            bar.locator, bar.minorlocator = InView(bar.locator), InView(bar.minorlocator)
+            bar.formatter = PlainPowers(bar.formatter)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(f"{horizontal[0]} [µm]")
         ax.set_ylabel("z [µm]")
         ax.grid(False)
         fixed_ticks(ax)  # the grid's extent: every draw of this map has these limits
         meshes.append(mesh)
-    fig.suptitle(_time_title(snapshot))
-    return fig, meshes
+    return _FieldsMap(fig, meshes, fig.suptitle(_time_title(snapshot)))
+
+
+def _changed_by_data(fields_map: _FieldsMap, snapshot: Snapshot) -> list[Artist]:
+    """What :func:`_fields_data` changes, in drawing order: each mesh and then its axes'
+    spines (drawn over its edge), the colour bars whose limits follow the data, the title."""
+    changing: list[Artist] = []
+    for mesh in fields_map.meshes:
+        assert mesh.axes is not None
+        changing += [mesh, *mesh.axes.spines.values()]
+    for mesh, current in zip(fields_map.meshes, _maps(snapshot), strict=True):
+        if "vmin" not in current.options and mesh.colorbar is not None:
+            changing.append(mesh.colorbar.ax)
+    return [*changing, fields_map.title]
 
 
 def _fields_data(fig: Figure, meshes: list[QuadMesh], grid: Snapshot, snapshot: Snapshot) -> bool:
@@ -219,25 +244,28 @@ def _fields_data(fig: Figure, meshes: list[QuadMesh], grid: Snapshot, snapshot: 
 
 
 def _fields(record: RunRecord, out: Path) -> Path:
-    fig, _ = _fields_frame(record.last_snapshot)
-    return save(fig, out / "fields.png")
+    return save(_fields_frame(record.last_snapshot).fig, out / "fields.png")
 
 
 def _prepare_fields(preview: RunRecord | None) -> DrawOne:
     if preview is None:
         raise ValueError("the fields map is built on the preview's grid: a preview is needed")
-    fig, meshes = _fields_frame(preview.last_snapshot)
+    grid = preview.last_snapshot
+    fields_map = _fields_frame(grid)
 
     def fill(record: RunRecord) -> bool:
-        return _fields_data(fig, meshes, preview.last_snapshot, record.last_snapshot)
+        return _fields_data(fields_map.fig, fields_map.meshes, grid, record.last_snapshot)
 
-    return finished_once(fig, fill, "fields.png", _fields)
+    def changing() -> list[Artist]:
+        return _changed_by_data(fields_map, grid)
+
+    return finished_once(fields_map.fig, fill, "fields.png", _fields, changing)
 
 
 FIGURES = (
     FigureSpec(_displacement, 0.10, _prepare_displacement, 0.06, frame_only=True),
     FigureSpec(_saturation, 0.11, _prepare_saturation, 0.065, frame_only=True),
-    FigureSpec(_fields, 0.53, _prepare_fields, 0.21),
+    FigureSpec(_fields, 0.53, _prepare_fields, 0.13),
 )
 """The figures in the order :func:`draw` writes them, each with its draw time [s] and, once
 prepared, its finish time [s], for :func:`pfdem.plots.drawers.split_by_time` and
@@ -245,7 +273,9 @@ prepared, its finish time [s], for :func:`pfdem.plots.drawers.split_by_time` and
 main job's record after the figure process's warm-up, 3 fresh processes, load 3.3 (0.10-0.11,
 0.11-0.12, 0.50-0.57 s; docs/performance.md, "Two figure drawers"); finish after
 ``prepare_figures`` on the record's first snapshot, 3 fresh processes, load 2.3-2.5
-(0.055-0.062, 0.059-0.066, 0.205-0.211 s; "Fifth pass")."""
+(0.055-0.062, 0.059-0.066 s; "Fifth pass"); the fields map's, redrawn where it changed
+(:mod:`pfdem.plots.redraw`), 0.110-0.132 s warmed up and 0.142-0.151 s not, 5 fresh
+processes each (``python benchmarks/fields_map_finish.py``; "Sixth pass")."""
 
 
 def draw(record: RunRecord, out: Path) -> list[Path]:

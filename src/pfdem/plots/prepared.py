@@ -31,9 +31,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pfdem.plots.style import predraw, save
+from pfdem.plots.redraw import predraw_without, redraw, warm_up
+from pfdem.plots.style import has_note, predraw, save, write_png
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.figure import Figure
 
     from pfdem.io.run_data import RunRecord
@@ -68,7 +70,9 @@ def prepare_figures(
     """``finish`` of each figure that has ``prepare``, by index, the figure that saves the
     most time first, leaving out those in ``done`` (prepared already); with ``preview`` None
     only the ``frame_only`` ones. Before each, ``stop()`` (the record, or the preview, has
-    come: the rest is drawn afresh, no later than by waiting for their preparation). A
+    come: the rest is drawn afresh, no later than by waiting for their preparation). Then,
+    until ``stop()``, each prepared figure's :meth:`PreparedFigure.warm_up` (asking
+    ``stop()`` before each artist it draws). A
     figure whose preparation fails is drawn afresh at the end; its traceback goes to the
     error output (the run shows it), since a failure here is a bug of the figure, not of
     the run."""
@@ -86,6 +90,9 @@ def prepare_figures(
         except Exception:
             sys.stderr.write(f"preparing {figure.draw.__name__} from the preview failed:\n")
             traceback.print_exc()
+    for finish in prepared.values():  # then, with time left, what makes their finish faster
+        if isinstance(finish, PreparedFigure):
+            finish.warm_up(stop)
     return prepared
 
 
@@ -112,24 +119,63 @@ def drawing_functions(
     return chosen
 
 
+class PreparedFigure:
+    """The ``finish`` of a figure built from a preview (:func:`finished_once`): called as
+    ``finish(record, out)``, once; :meth:`warm_up` uses time left before the record."""
+
+    def __init__(
+        self,
+        fig: Figure,
+        fill: Callable[[RunRecord], bool],
+        name: str,
+        draw: DrawOne,
+        changing: Callable[[], Sequence[Artist]] | None,
+    ) -> None:
+        self.fig, self.fill, self.name, self.draw = fig, fill, name, draw
+        self.background = None
+        if changing is not None and name.endswith(".png"):
+            self.background = predraw_without(fig, changing())
+        else:
+            predraw(fig)
+        self.warm = self.background is None  # a predrawn figure has nothing left to warm
+        self.used = False
+
+    def warm_up(self, stop: Callable[[], bool] = lambda: False) -> None:
+        """Draw the changing artists once each until ``stop()`` (:func:`redraw.warm_up`): the
+        finish then draws them faster. Nothing to do for a figure drawn whole."""
+        if not self.warm and self.background is not None:
+            self.warm = warm_up(self.fig, self.background, stop)
+
+    def __call__(self, record: RunRecord, out: Path) -> Path:
+        if self.used:
+            raise RuntimeError(f"the prepared {self.name} has already been finished")
+        self.used = True
+        if not self.fill(record):
+            return self.draw(record, out)
+        if self.background is not None and not has_note():
+            return write_png(redraw(self.fig, self.background), out / self.name)
+        return save(self.fig, out / self.name)
+
+
 def finished_once(
-    fig: Figure, fill: Callable[[RunRecord], bool], name: str, draw: DrawOne
-) -> DrawOne:
+    fig: Figure,
+    fill: Callable[[RunRecord], bool],
+    name: str,
+    draw: DrawOne,
+    changing: Callable[[], Sequence[Artist]] | None = None,
+) -> PreparedFigure:
     """The ``finish`` of a figure built from a preview: draws ``fig`` into memory now
     (:func:`~pfdem.plots.style.predraw`); ``finish(record, out)`` then calls ``fill(record)``
     (puts the record's data, limits and labels on the figure; False when it cannot: the
     figure is then drawn afresh with ``draw``) and saves ``fig`` as ``out/name``. Once only:
-    the figure holds the record's data afterwards."""
-    predraw(fig)
-    used = False
+    the figure holds the record's data afterwards.
 
-    def finish(record: RunRecord, out: Path) -> Path:
-        nonlocal used
-        if used:
-            raise RuntimeError(f"the prepared {name} has already been finished")
-        used = True
-        if not fill(record):
-            return draw(record, out)
-        return save(fig, out / name)
-
-    return finish
+    With ``changing`` (the artists ``fill`` may change, in drawing order, for a PNG ``name``),
+    the figure is drawn now without them and kept (:func:`pfdem.plots.redraw.predraw_without`),
+    and ``finish`` redraws them alone on those pixels (:func:`~pfdem.plots.redraw.redraw`);
+    the whole figure is drawn again where a banner is to be added
+    (:func:`~pfdem.plots.style.figure_note`). Drawn now is only what does not change: the
+    changing artists' first draw waits for :meth:`PreparedFigure.warm_up` or the finish,
+    whichever comes first (the figure process warms up only while the record has not come,
+    :func:`prepare_figures`)."""
+    return PreparedFigure(fig, fill, name, draw, changing)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import re
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any, cast
@@ -22,7 +23,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import FixedLocator
+from matplotlib.ticker import FixedLocator, Formatter, Locator
 from numpy.typing import NDArray
 
 from pfdem.io.atomic import atomic_path
@@ -97,6 +98,77 @@ def fixed_ticks(ax: Axes) -> None:
         axis.set_major_locator(FixedLocator(axis.get_major_locator().tick_values(low, high)))
 
 
+class InView(Locator):
+    """The ticks of ``locator`` that fall in (or next to) the axis' view interval: matplotlib
+    draws no other, but it makes a tick object, with its lines and labels, for each location a
+    locator returns. A log colour bar's minor locator returns 48 locations over six decades for
+    a bar of two (the indentation fields map's κ_c): 1.3 ms of CPU each when first drawn, and
+    updated at every draw. The ticks drawn are the same, so are the pixels (tested)."""
+
+    MARGIN = 0.05
+    """Kept beyond each end of the view interval, as a fraction of its length in the axis'
+    scale (matplotlib itself draws a tick within a rounding tolerance of an end)."""
+
+    def __init__(self, locator: Locator) -> None:
+        self.locator = locator
+
+    def set_axis(self, axis: Any) -> None:
+        super().set_axis(axis)
+        self.locator.set_axis(axis)
+
+    def __call__(self) -> Any:
+        assert self.axis is not None
+        low, high = self.axis.get_view_interval()
+        return self._in_view(self.locator(), low, high)
+
+    def tick_values(self, vmin: float, vmax: float) -> Any:
+        return self._in_view(self.locator.tick_values(vmin, vmax), vmin, vmax)
+
+    def _in_view(self, locs: Any, low: float, high: float) -> Any:
+        locs = np.asarray(locs)
+        transform = getattr(self.axis, "get_transform", None)  # None: not on an Axis
+        if transform is None or locs.size == 0:
+            return locs
+        forward = transform().transform
+        with np.errstate(all="ignore"):  # a log scale's transform of locations <= 0
+            t_low, t_high = sorted(np.ravel(forward(np.array([low, high], dtype=float))))
+            margin = self.MARGIN * (t_high - t_low)
+            t_locs = np.ravel(forward(locs.astype(float)))
+        keep = (t_locs >= t_low - margin) & (t_locs <= t_high + margin)
+        return locs[keep]
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+_POWER_OF_TEN = re.compile(r"^\$\\mathdefault\{10\^\{(-?\d+)\}\}\$$")
+
+
+class PlainPowers(Formatter):
+    """The labels of ``formatter`` with its mathtext powers of ten, ``$\\mathdefault{10^{-12}}$``
+    (matplotlib's log-axis labels), written as plain text, "10⁻¹²": the figure process then
+    never builds matplotlib's mathtext parser (45 ms of CPU at its first label). Other labels
+    are the formatter's own."""
+
+    def __init__(self, formatter: Formatter) -> None:
+        self.formatter = formatter
+
+    def set_axis(self, axis: Any) -> None:
+        super().set_axis(axis)
+        self.formatter.set_axis(axis)
+
+    def set_locs(self, locs: Any) -> None:
+        super().set_locs(locs)
+        self.formatter.set_locs(locs)
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return plain_power(self.formatter(x, pos))
+
+
+def plain_power(label: str) -> str:
+    """``label`` as plain text where it is a mathtext power of ten (see :class:`PlainPowers`)."""
+    match = _POWER_OF_TEN.match(label)
+    return label if match is None else "10" + match.group(1).translate(_SUPERSCRIPT)
+
+
 class _Capture:
     """A file that keeps (a view of) the last thing written to it: the RGBA buffer that
     matplotlib's ``rgba`` format writes."""
@@ -112,8 +184,9 @@ class _Capture:
         return 0
 
 
-def _render(fig: Figure) -> NDArray[np.uint8]:
-    """``fig`` drawn as ``savefig`` draws it (style, resolution, canvas): its RGBA pixels."""
+def render_pixels(fig: Figure) -> NDArray[np.uint8]:
+    """``fig`` drawn as ``savefig`` draws it (style, resolution, canvas): its RGBA pixels, rows
+    × columns × 4 (a view of the canvas's buffer, valid until its next draw)."""
     sink = _Capture()
     with matplotlib.rc_context(STYLE):
         fig.savefig(cast(IO[bytes], sink), format="rgba")
@@ -124,9 +197,16 @@ def predraw(fig: Figure) -> None:
     """Draw ``fig`` as :func:`save` does (style, resolution, canvas) into memory, without a
     file and without the banner of :func:`figure_note`: the canvas keeps its renderer and
     text layouts, and the axes their tick objects, for the draw that saves the figure."""
+    own_canvas(fig)
+    render_pixels(fig)
+
+
+def own_canvas(fig: Figure) -> FigureCanvasAgg:
+    """``fig``'s Agg canvas, made where it has none: ``savefig`` then draws on it (keeping its
+    renderer and text layouts), not on a temporary one."""
     if not isinstance(fig.canvas, FigureCanvasAgg):
-        FigureCanvasAgg(fig)  # its own: savefig then draws on it, not on a temporary one
-    _render(fig)
+        FigureCanvasAgg(fig)
+    return cast(FigureCanvasAgg, fig.canvas)
 
 
 def save(fig: Figure, path: Path) -> Path:
@@ -142,13 +222,23 @@ def save(fig: Figure, path: Path) -> Path:
             fig.subplots_adjust(top=fig.subplotpars.top - NOTE_ROOM)
     fmt = path.suffix.lstrip(".")
     if fmt == "png":
-        pixels = _render(fig)
-        dpi = STYLE["savefig.dpi"]
-        software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
-        data = png_bytes(pixels, dpi, {"Software": software}, PNG_COMPRESS_LEVEL)
-        with atomic_path(path) as tmp:
-            tmp.write_bytes(data)
-        return path
+        return write_png(render_pixels(fig), path)
     with matplotlib.rc_context(STYLE), atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt)
+    return path
+
+
+def has_note() -> bool:
+    """Whether figures saved now carry the banner of :func:`figure_note` (which changes
+    their title and, for a fixed layout, their axes' positions)."""
+    return bool(_NOTE.get())
+
+
+def write_png(pixels: NDArray[np.uint8], path: Path) -> Path:
+    """The RGBA ``pixels`` of a figure rendered at the style's resolution as the PNG file
+    ``path`` (atomically), as :func:`save` writes it."""
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    data = png_bytes(pixels, STYLE["savefig.dpi"], {"Software": software}, PNG_COMPRESS_LEVEL)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
     return path

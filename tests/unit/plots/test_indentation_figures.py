@@ -55,3 +55,22 @@ def test_every_line_and_band_of_the_saturation_plot_is_in_its_legend(monkeypatch
     drawn = [a.get_label() for a in [*ax.lines, *ax.patches]]
     assert drawn and all(label in labels for label in drawn)
     assert any("diffusion-limited" in label for label in labels)
+
+
+def test_the_log_bar_labels_powers_of_ten_in_plain_text(monkeypatch, tmp_path):
+    record = _record()
+    record.last_snapshot.fields["kappa_c"][5:, 5:] = 3e-11  # two decades of κ_c
+    fig = _drawn(monkeypatch, figures._fields, tmp_path)
+    bar_axis = fig.axes[-1].yaxis  # its labels are made for the current locations
+    labels = [t.get_text() for t in bar_axis.get_majorticklabels() if t.get_text()]
+    assert labels and all(label.startswith("10") and "$" not in label for label in labels)
+    assert "10⁻¹²" in labels
+
+
+def test_plain_power_rewrites_only_mathtext_powers_of_ten():
+    from pfdem.plots.style import plain_power
+
+    assert plain_power(r"$\mathdefault{10^{-12}}$") == "10⁻¹²"
+    assert plain_power(r"$\mathdefault{10^{3}}$") == "10³"
+    assert plain_power(r"$\mathdefault{2\times10^{-12}}$") == r"$\mathdefault{2\times10^{-12}}$"
+    assert plain_power("0.5") == "0.5"

@@ -10,14 +10,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 from PIL import Image
 
 import pfdem
+import pfdem.plots.prepared as prepared_module
 from conftest import INDENTATION, INDENTATION_SHORT
 from pfdem.io.run_data import RunRecord, Snapshot, preview_record, read_run_record
 from pfdem.io.run_folder import RunFolder
 from pfdem.plots import indentation
 from pfdem.plots.prepared import FigureSpec, drawing_functions, prepare_figures
+from pfdem.plots.redraw import Background, redraw
 from pfdem.plots.style import figure_note
 
 EXAMPLE = INDENTATION
@@ -123,7 +126,10 @@ def test_the_figure_saving_most_is_prepared_first_until_the_record_comes(
         return len(asked) > 1
 
     prepared = prepare_figures(indentation.FIGURES, preview, stop)
-    assert list(prepared) == [2] and len(asked) == 2  # fields.png: 0.53 s -> 0.24 s
+    assert list(prepared) == [2] and len(asked) == 3  # fields.png: 0.53 s -> 0.24 s
+    fields = prepared[2]
+    assert isinstance(fields, prepared_module.PreparedFigure)
+    assert not fields.warm  # the record came: its changing artists are drawn by the finish
     chosen = drawing_functions(indentation.FIGURES, prepared)
     assert [draw for draw, _ in chosen[:2]] == [f.draw for f in indentation.FIGURES[:2]]
     assert chosen[2] == (prepared[2], indentation.FIGURES[2].finish_seconds)
@@ -176,3 +182,57 @@ def test_the_maps_fixed_ticks_are_the_locators_ticks(
     monkeypatch.setattr(indentation, "fixed_ticks", lambda ax: None)
     located = fields.draw(record, tmp_path / "located")
     _assert_same_figure(located, fixed)
+
+
+def test_the_log_bar_draws_the_ticks_of_its_locators_with_fewer_tick_objects(
+    record: RunRecord, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    fields = indentation.FIGURES[-1]
+    (tmp_path / "in_view").mkdir()
+    (tmp_path / "located").mkdir()
+    in_view = fields.draw(record, tmp_path / "in_view")
+    made: dict[str, int] = {}
+    for name in ("in_view", "located"):
+        bar = indentation._fields_frame(record.last_snapshot).meshes[3].colorbar
+        assert bar is not None
+        made[name] = len(bar.ax.yaxis.get_minorticklocs())  # a tick object each, once drawn
+        monkeypatch.setattr(indentation, "InView", lambda locator: locator)
+    located = fields.draw(record, tmp_path / "located")
+    _assert_same_figure(located, in_view)
+    assert made["in_view"] < made["located"] / 2  # main job's record: 18 of 48
+
+
+def test_the_prepared_fields_map_is_saved_from_a_redraw_unless_it_gets_a_banner(
+    record: RunRecord,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls: list[int] = []
+
+    def counted(fig: Figure, background: Background) -> np.ndarray:
+        calls.append(len(background.changing))
+        return redraw(fig, background)
+
+    monkeypatch.setattr(prepared_module, "redraw", counted)
+    fields = indentation.FIGURES[-1]
+    assert fields.prepare is not None
+    preview = preview_record(record.scenario, record.first_snapshot)
+    fields.prepare(preview)(record, tmp_path)
+    # 4 meshes with 4 spines each, the 3 data-scaled colour bars, the title
+    assert calls == [4 * 5 + 3 + 1]
+    with figure_note("partial run"):
+        fields.prepare(preview)(record, tmp_path)
+    assert len(calls) == 1  # drawn whole: the banner moves the axes
+
+
+def test_with_time_left_the_prepared_map_is_warmed_up_and_finishes_to_a_fresh_draw(
+    record: RunRecord, tmp_path: Path
+) -> None:
+    preview = preview_record(record.scenario, record.first_snapshot)
+    prepared = prepare_figures(indentation.FIGURES, preview)  # the record never comes first
+    fields = prepared[2]
+    assert isinstance(fields, prepared_module.PreparedFigure) and fields.warm
+    (tmp_path / "fresh").mkdir()
+    (tmp_path / "finished").mkdir()
+    fresh = indentation.FIGURES[2].draw(record, tmp_path / "fresh")
+    _assert_same_figure(fresh, fields(record, tmp_path / "finished"))
