@@ -8,7 +8,16 @@ round runs, from each checkout's root, ``PYTHONPATH=SRC python -m pfdem.cli run
 examples/indentation.toml --out DIR --force --no-progress`` with this interpreter, the order
 reversed every other round, and prints the command's wall time, the stepping
 (``wall_time_s`` of summary.json), the figures (``figures_wall_time_s`` of meta.json), who
-drew them, the rate and the load; then the best and median per checkout.
+drew them, the rate and the load; then the best and median per checkout and, for each
+checkout after the first, its ratio to the first: of the bests, and the median and range of
+the ratios within a round (runs taken seconds apart, so the host's drift cancels).
+
+Python's bytecode cache: the command imports ~76 of pfdem's modules and the figure process
+more. Where ``PYTHONDONTWRITEBYTECODE`` is set (as in the development sandbox) and a checkout
+has no ``__pycache__/*.pyc`` yet, each run compiles them (~0.1-0.2 s of CPU per process).
+Run each checkout once with the variable unset to write them (``env -u
+PYTHONDONTWRITEBYTECODE``), as any install that compiles (``pip install .``) or a first run
+does.
 """
 
 from __future__ import annotations
@@ -52,8 +61,16 @@ def main(argv: list[str]) -> None:
                 f"rate {summary['rate_m_per_s']!r} load {os.getloadavg()[0]:.2f}",
                 flush=True,
             )
+    first = trees[0][0]
     for name, values in walls.items():
-        print(f"{name}: best {min(values):.3f} median {statistics.median(values):.3f} s")
+        line = f"{name}: best {min(values):.3f} median {statistics.median(values):.3f} s"
+        if name != first:  # each round's ratio to the first checkout: the host's drift cancels
+            ratios = [v / w for v, w in zip(values, walls[first], strict=True)]
+            line += (
+                f"; / {first}: best {min(values) / min(walls[first]):.2f}, per-round median "
+                f"{statistics.median(ratios):.2f} (range {min(ratios):.2f}-{max(ratios):.2f})"
+            )
+        print(line)
 
 
 if __name__ == "__main__":

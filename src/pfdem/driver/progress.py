@@ -1,10 +1,11 @@
-"""The one progress helper: a tqdm bar over simulated time with an ETA."""
+"""The one progress helper: a tqdm bar over simulated time with an ETA.
+
+tqdm is imported only for a bar that is shown (10-30 ms of a run's start otherwise spent on
+its import and its version lookup)."""
 
 from __future__ import annotations
 
 import sys
-
-from tqdm import tqdm
 
 
 class Progress:
@@ -13,6 +14,8 @@ class Progress:
     def __init__(self, total_s: float, start_s: float = 0.0, enabled: bool = True) -> None:
         self._bar = None
         if enabled:
+            from tqdm import tqdm
+
             self._bar = tqdm(
                 total=total_s,
                 initial=start_s,
