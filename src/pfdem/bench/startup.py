@@ -3,7 +3,8 @@
 Issue 11 asks for the default indentation run 3× faster in time to solution: the command took
 ≈ 4 s on a quiet machine when the issue was filed, so its budget is 4/3 s
 (:data:`COMMAND_BUDGET_S`), wall time of the whole command as a user runs it (a fresh
-interpreter, the OS file cache and numba's cache warm), figures included. The benchmark runs
+interpreter, the OS file cache, numba's cache and Python's bytecode cache warm:
+:func:`compile_bytecode`), figures included. The benchmark runs
 the command :data:`REPEATS` times and passes when the best wall time is within the budget
 (best of several, like the other entries' timings: the load of a shared machine only ever
 adds time). It fails on a loaded machine: the budget is the issue's, for a quiet one.
@@ -125,6 +126,20 @@ def library_floor_s(repeats: int = REPEATS) -> float:
     return best
 
 
+def compile_bytecode() -> bool:
+    """Write pfdem's bytecode cache (``__pycache__/*.pyc``) where it is missing or stale, as
+    an install that compiles does (``pip install .``); an editable install writes it at the
+    first import, unless ``PYTHONDONTWRITEBYTECODE`` is set (as in the development sandbox):
+    each run then compiles the ~76 modules of the main job and the figure process's, 0.1-0.27
+    s of its time (docs/performance.md, "Sixth pass"). True when the cache is complete (False,
+    e.g., for a read-only install, which has its bytecode from the installer)."""
+    import compileall
+
+    import pfdem
+
+    return bool(compileall.compile_dir(Path(pfdem.__file__).parent, quiet=1))
+
+
 def timed_command(command: list[str]) -> tuple[float, float, str]:
     """Wall and CPU time (user + system of the command and its figure process) of one run,
     and its error output."""
@@ -190,6 +205,7 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
     with the split of one profiled run."""
     walls: list[float] = []
     cpus: list[float] = []
+    bytecode = compile_bytecode()  # as a user's install has it, like numba's warm cache
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         for _ in range(1 if quick else REPEATS):
@@ -208,4 +224,4 @@ def startup_benchmark(quick: bool = False) -> dict[str, Any]:
         "figures_drawn_by": meta.get("figures_drawn_by"),
         "figure_drawers": meta.get("figure_drawers"),
     }
-    return startup_result(walls, cpus, split, quick, floor)
+    return {**startup_result(walls, cpus, split, quick, floor), "bytecode_compiled": bytecode}

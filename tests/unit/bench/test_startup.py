@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 import pfdem.bench as bench
 from pfdem.bench.startup import COMMAND_BUDGET_S, startup_result, top_level_import_s
@@ -74,3 +78,16 @@ def test_the_library_floor_is_a_fresh_interpreter_with_a_cached_kernel() -> None
 
     floor = library_floor_s(repeats=1)
     assert 0.05 < floor < 60.0  # an interpreter started, imported numba and ran a kernel
+
+
+def test_the_bytecode_cache_is_written_before_the_timed_runs() -> None:
+    import importlib.util
+
+    import pfdem.cli
+    from pfdem.bench.startup import compile_bytecode
+
+    cached = Path(importlib.util.cache_from_source(pfdem.cli.__file__))
+    if not os.access(cached.parent.parent, os.W_OK):
+        pytest.skip("a read-only install: its bytecode comes from the installer")
+    cached.unlink(missing_ok=True)
+    assert compile_bytecode() and cached.exists()
