@@ -50,6 +50,6 @@ def png_bytes(rgba: NDArray[np.uint8], dpi: float, text: Mapping[str, str], leve
     chunks = [_chunk(b"IHDR", header)]
     chunks += [_chunk(b"tEXt", f"{k}\0{v}".encode("latin-1")) for k, v in text.items()]
     chunks.append(_chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)))
-    chunks.append(_chunk(b"IDAT", zlib.compress(filtered.tobytes(), level)))
+    chunks.append(_chunk(b"IDAT", zlib.compress(filtered.data, level)))  # its buffer, no copy
     chunks.append(_chunk(b"IEND", b""))
     return SIGNATURE + b"".join(chunks)
