@@ -34,7 +34,8 @@ from matplotlib.text import Text
 from pfdem.analysis.regime import DIFFUSION_LIMITED, DISSOLUTION_LIMITED
 from pfdem.io.run_data import RunRecord, Snapshot
 from pfdem.plots.prepared import DrawOne, FigureSpec, finished_once
-from pfdem.plots.style import InView, PlainPowers, fixed_ticks, new_figure, save
+from pfdem.plots.style import new_figure, save
+from pfdem.plots.ticks import InView, PlainPowers, fixed_ticks
 
 DAY = 86400.0
 # fixed layouts (constrained layout measured every tick label at each save: half the cost)

@@ -76,8 +76,9 @@ def predraw_without(fig: Figure, changing: Sequence[Artist]) -> Background:
 def warm_up(fig: Figure, background: Background, stop: Callable[[], bool] = lambda: False) -> bool:
     """Draw the changing artists once each (over whatever the buffer holds: the pixels are
     not kept), for what matplotlib keeps of a draw (tick objects, text layouts, fonts), until
-    ``stop()``, asked before each; True when all were drawn. :func:`redraw` then spends
-    0.085-0.09 s of CPU on the main job's fields map instead of about 0.2 s."""
+    ``stop()``, asked before each; True when all were drawn. The main job's fields map is
+    then finished in 0.110-0.132 s of CPU instead of 0.142-0.151 s
+    (``python benchmarks/fields_map_finish.py``)."""
     with matplotlib.rc_context(STYLE), _saving_resolution(fig):
         renderer = own_canvas(fig).get_renderer()
         for artist in background.changing:

@@ -68,7 +68,7 @@ def test_the_log_bar_labels_powers_of_ten_in_plain_text(monkeypatch, tmp_path):
 
 
 def test_plain_power_rewrites_only_mathtext_powers_of_ten():
-    from pfdem.plots.style import plain_power
+    from pfdem.plots.ticks import plain_power
 
     assert plain_power(r"$\mathdefault{10^{-12}}$") == "10⁻¹²"
     assert plain_power(r"$\mathdefault{10^{3}}$") == "10³"

@@ -172,33 +172,31 @@ def test_a_frame_only_figure_prepared_without_a_preview_finishes_to_a_fresh_draw
         _assert_same_figure(figure.draw(record, fresh), finish(record, finished))
 
 
+def _fields_map_into(record: RunRecord, folder: Path) -> Path:
+    """fields.png of ``record`` drawn afresh into a new ``folder``."""
+    folder.mkdir()
+    return indentation.FIGURES[-1].draw(record, folder)
+
+
 def test_the_maps_fixed_ticks_are_the_locators_ticks(
     record: RunRecord, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    fields = indentation.FIGURES[-1]
-    (tmp_path / "fixed").mkdir()
-    (tmp_path / "located").mkdir()
-    fixed = fields.draw(record, tmp_path / "fixed")
+    fixed = _fields_map_into(record, tmp_path / "fixed")
     monkeypatch.setattr(indentation, "fixed_ticks", lambda ax: None)
-    located = fields.draw(record, tmp_path / "located")
-    _assert_same_figure(located, fixed)
+    _assert_same_figure(_fields_map_into(record, tmp_path / "located"), fixed)
 
 
 def test_the_log_bar_draws_the_ticks_of_its_locators_with_fewer_tick_objects(
     record: RunRecord, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    fields = indentation.FIGURES[-1]
-    (tmp_path / "in_view").mkdir()
-    (tmp_path / "located").mkdir()
-    in_view = fields.draw(record, tmp_path / "in_view")
+    in_view = _fields_map_into(record, tmp_path / "in_view")
     made: dict[str, int] = {}
     for name in ("in_view", "located"):
         bar = indentation._fields_frame(record.last_snapshot).meshes[3].colorbar
         assert bar is not None
         made[name] = len(bar.ax.yaxis.get_minorticklocs())  # a tick object each, once drawn
         monkeypatch.setattr(indentation, "InView", lambda locator: locator)
-    located = fields.draw(record, tmp_path / "located")
-    _assert_same_figure(located, in_view)
+    _assert_same_figure(_fields_map_into(record, tmp_path / "located"), in_view)
     assert made["in_view"] < made["located"] / 2  # main job's record: 18 of 48
 
 
