@@ -182,3 +182,36 @@ def test_checkpoint_rows_table_and_the_earlier_json_rows_load_the_same(examples_
         np.testing.assert_array_equal(
             again[1:, columns.index(name)], table[1:, original.index(name)], err_msg=name
         )
+
+
+def _checkpoints_written(examples_dir, out, overrides, monkeypatch) -> int:
+    from pfdem.driver.simulation import Simulation
+
+    written: list[float] = []
+    write = Simulation.write_checkpoint
+
+    def counted(self: Simulation) -> None:
+        written.append(self.scenario.time_s)
+        write(self)
+
+    monkeypatch.setattr(Simulation, "write_checkpoint", counted)
+    pfdem.run(examples_dir / "planar_front.toml", out, [*SMALL, *overrides], progress=False)
+    return len(written)
+
+
+def test_the_default_checkpoint_schedule_is_thinned_by_wall_time(
+    examples_dir, tmp_path, monkeypatch
+):
+    import pfdem.driver.runner as runner
+
+    monkeypatch.setattr(runner, "CHECKPOINT_MIN_WALL_S", 0.0)
+    every = _checkpoints_written(examples_dir, tmp_path / "every", [], monkeypatch)
+    assert every >= 21  # end_time/20: the first, 20 scheduled (the last one with the end)
+    monkeypatch.setattr(runner, "CHECKPOINT_MIN_WALL_S", 1e9)
+    assert _checkpoints_written(examples_dir, tmp_path / "thinned", [], monkeypatch) == 2
+    chosen = ["output.checkpoint_interval_s=8640"]  # end_time/20, chosen: kept exactly
+    assert _checkpoints_written(examples_dir, tmp_path / "chosen", chosen, monkeypatch) == every
+    last = [
+        RunFolder(tmp_path / name).read_checkpoint()["model.time"] for name in ("every", "thinned")
+    ]
+    assert last[0] == last[1]  # the last checkpoint is the run's end either way

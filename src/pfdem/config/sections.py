@@ -132,7 +132,13 @@ class OutputSection(Section):
         resume_safe=True,
     )
     checkpoint_interval_s: float | None = param(
-        None, doc="interval of checkpoints [s]; default end_time/20", gt=0.0, resume_safe=True
+        None,
+        doc=(
+            "interval of checkpoints [s]; default end_time/20, then none less than 1 s of "
+            "wall time after the last (the first and last always written)"
+        ),
+        gt=0.0,
+        resume_safe=True,
     )
     vtk: bool = param(
         True, doc="also write VTK image data (.vti) of each snapshot", resume_safe=True

@@ -78,6 +78,15 @@ def build_scenario(config: Config) -> Scenario:
         ) from exc
 
 
+CHECKPOINT_MIN_WALL_S = 1.0
+"""With the default checkpoint schedule (``output.checkpoint_interval_s`` unset: every
+end_time/20), a checkpoint due less than this after the last one [s of wall time] is skipped:
+a checkpoint saves work that would take long to redo, and the main job's 21 in 0.4 s of
+stepping cost ~30 ms of the state's copies and its writer's time, and its files waited for
+them at the end (docs/performance.md, "Sixth pass"). The first and last are always written; a
+run longer than 20 s keeps its every one. A chosen ``checkpoint_interval_s`` is kept exactly."""
+
+
 def _simulation(
     config: Config, scenario: Scenario, folder: RunFolder, progress: bool | None
 ) -> Simulation:
@@ -94,6 +103,8 @@ def _simulation(
         vtk=out.vtk,
         progress=config.output.progress if progress is None else progress,
         run_config=run_config_record(config),
+        # the default schedule is thinned where the run is fast; a chosen one is kept
+        checkpoint_min_wall_s=CHECKPOINT_MIN_WALL_S if out.checkpoint_interval_s is None else 0,
     )
 
 

@@ -102,6 +102,7 @@ class Simulation:
         vtk: bool = True,
         progress: bool = True,
         run_config: dict[str, Any] | None = None,
+        checkpoint_min_wall_s: float = 0.0,
     ) -> None:
         self.scenario = scenario
         self.folder = folder
@@ -110,6 +111,11 @@ class Simulation:
         self.series = TimeSchedule(series_interval, series_interval)
         self.snapshots = TimeSchedule(snapshot_interval, snapshot_interval)
         self.checkpoints = TimeSchedule(checkpoint_interval, checkpoint_interval)
+        self.checkpoint_min_wall_s = checkpoint_min_wall_s
+        """A scheduled checkpoint less than this after the last one written [s of wall
+        time] is skipped (its schedule moves on); the first and the last of a run, and those
+        before a stop, are always written. 0: every scheduled one."""
+        self._last_checkpoint_wall = -math.inf
         self.vtk = vtk
         self.progress = progress
         self.rows: list[dict[str, float]] = []
@@ -233,6 +239,7 @@ class Simulation:
         self._writes.submit(self.folder.write_checkpoint, state, key="checkpoint")
         self._writes.submit(self.folder.write_series, list(self.rows), key="series")
         self.last_checkpoint_time_s = self.scenario.time_s
+        self._last_checkpoint_wall = time.perf_counter()
 
     # -- checks -----------------------------------------------------------------------------
     def check_state(self) -> float | None:
@@ -394,7 +401,9 @@ class Simulation:
                         self.snapshots.advance(t)
                     if self.checkpoints.due(t):
                         self.checkpoints.advance(t)
-                        self.write_checkpoint()
+                        wall = time.perf_counter() - self._last_checkpoint_wall
+                        if wall >= self.checkpoint_min_wall_s:
+                            self.write_checkpoint()
                     outputs = self._soonest_output()
                 if self.progress:
                     bar.update(scenario.time_s)
