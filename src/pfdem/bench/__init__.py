@@ -25,6 +25,7 @@ _BENCHMARKS: dict[str, str] = {
     "packing_creep": "pfdem.bench.packing_creep:packing_creep_benchmark",
     "indentation_main_job": "pfdem.bench.scenarios:indentation_benchmark",
     "main_job_startup": "pfdem.bench.startup:startup_benchmark",
+    "main_job_vs_issue_era": "pfdem.bench.issue_era:issue_era_benchmark",
     "section2_reproduction": "pfdem.bench.scenarios:section2_benchmark",
     "peers": "pfdem.bench.peers:peers_benchmark",
     "peer_stiff_diffusion": "pfdem.bench.peers:stiff_diffusion_benchmark",
@@ -34,7 +35,9 @@ _BENCHMARKS: dict[str, str] = {
     "grain_on_plate_regime_map": "pfdem.bench.campaigns:regime_map_benchmark",
 }
 
-SLOW = frozenset({"section2_reproduction", "packing_iteration", "packing_creep"})
+SLOW = frozenset(
+    {"section2_reproduction", "packing_iteration", "packing_creep", "main_job_vs_issue_era"}
+)
 """Benchmarks run only when named with ``--only`` (they take minutes)."""
 
 CAMPAIGNS = frozenset({"grain_on_plate_precipitation_campaign", "grain_on_plate_regime_map"})

@@ -140,12 +140,14 @@ def compile_bytecode() -> bool:
     return bool(compileall.compile_dir(Path(pfdem.__file__).parent, quiet=1))
 
 
-def timed_command(command: list[str]) -> tuple[float, float, str]:
-    """Wall and CPU time (user + system of the command and its figure process) of one run,
-    and its error output."""
+def timed_command(
+    command: list[str], env: dict[str, str] | None = None
+) -> tuple[float, float, str]:
+    """Wall and CPU time (user + system of the command and its figure process) of one run
+    (in ``env``, by default this process's environment), and its error output."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    done = subprocess.run(command, capture_output=True, text=True, check=False, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
