@@ -56,7 +56,10 @@ def extract_issue_era(root: Path, into: Path, commit: str = ISSUE_ERA_COMMIT) ->
         return None
     tree = into / "era"
     with tarfile.open(archive) as tar:
-        tar.extractall(tree, filter="data")
+        if hasattr(tarfile, "data_filter"):  # Python >= 3.11.4: refuse links out of the tree
+            tar.extractall(tree, filter="data")
+        else:  # git's own archive of this repository
+            tar.extractall(tree)
     return tree
 
 
