@@ -40,6 +40,8 @@ from concurrent.futures.process import BrokenProcessPool
 from types import TracebackType
 from typing import Any
 
+from pfdem.thread_policy import allowed_cores
+
 log = logging.getLogger(__name__)
 
 THREAD_ENV_VARS = (
@@ -66,17 +68,9 @@ class WorkerLostError(RuntimeError):
         self.incident = incident
 
 
-def available_cores() -> int:
-    """Cores this process may use (CPU affinity where the OS reports it)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - macOS/Windows
-        return os.cpu_count() or 1
-
-
 def threads_for(n_workers: int, cores: int | None = None) -> int:
     """Threads per worker so that workers x threads fills the cores: ``max(1, cores // n)``."""
-    return max(1, (cores or available_cores()) // max(1, n_workers))
+    return max(1, (cores or allowed_cores()) // max(1, n_workers))
 
 
 class Executor(ABC):
@@ -163,7 +157,7 @@ class ProcessPoolExecutor(Executor):
     ) -> None:
         if start_method not in ("spawn", "forkserver"):
             raise ValueError(f"start_method must be 'spawn' or 'forkserver', got {start_method!r}")
-        self.n_workers = n_workers or available_cores()
+        self.n_workers = n_workers or allowed_cores()
         if self.n_workers < 1:
             raise ValueError(f"n_workers must be >= 1, got {self.n_workers}")
         self.threads_per_worker = threads_per_worker or threads_for(self.n_workers)
@@ -296,7 +290,7 @@ class DaskExecutor(Executor):
             self._where = f"dask cluster at {address}"
             self._check_malloc_trim()
         else:
-            self.n_workers = n_workers or available_cores()
+            self.n_workers = n_workers or allowed_cores()
             self.threads_per_worker = threads_per_worker or threads_for(self.n_workers)
             threads = str(self.threads_per_worker)
             environ = "distributed.nanny.pre-spawn-environ"
