@@ -29,16 +29,17 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from pfdem.bench.startup import ISSUE_GOAL_SPEEDUP, compile_bytecode, timed_command
+from pfdem.bench.startup import (
+    ISSUE_GOAL_SPEEDUP,
+    compile_bytecode,
+    repository_root,
+    timed_command,
+)
 
 ISSUE_ERA_COMMIT = "44d9e3f"
 """The code when issue 11 was filed (before its first pass)."""
 ROUNDS = 6
 """Alternated rounds of the two commands (3 in quick mode)."""
-
-
-def _root() -> Path:
-    return Path(__file__).resolve().parents[3]
 
 
 def extract_issue_era(root: Path, into: Path, commit: str = ISSUE_ERA_COMMIT) -> Path | None:
@@ -104,7 +105,7 @@ def era_result(walls: dict[str, list[float]], rates: dict[str, list[float]]) -> 
 
 def issue_era_benchmark(quick: bool = False) -> dict[str, Any]:
     """This checkout's main job against :data:`ISSUE_ERA_COMMIT`'s, alternated rounds."""
-    root = _root()
+    root = repository_root()
     with tempfile.TemporaryDirectory() as tmp:
         era = extract_issue_era(root, Path(tmp))
         if era is None:

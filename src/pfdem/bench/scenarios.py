@@ -10,12 +10,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfdem.bench.startup import repository_root
+
 MAIN_JOB_BUDGET_S = 60.0
 SECTION2_BUDGET_S = 20 * 60.0
-
-
-def _root() -> Path:
-    return Path(__file__).resolve().parents[3]
 
 
 def indentation_benchmark(quick: bool = False) -> dict[str, Any]:
@@ -26,7 +24,10 @@ def indentation_benchmark(quick: bool = False) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         result = pfdem.run(
-            _root() / "examples" / "indentation.toml", Path(tmp) / "run", overrides, progress=False
+            repository_root() / "examples" / "indentation.toml",
+            Path(tmp) / "run",
+            overrides,
+            progress=False,
         )
         wall = time.perf_counter() - t0
     return {

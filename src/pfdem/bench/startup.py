@@ -75,14 +75,15 @@ def top_level_import_s(report: str) -> float:
     return total_us * 1e-6
 
 
-def _root() -> Path:
+def repository_root() -> Path:
+    """The checkout this package runs from (its ``examples/``, ``campaigns/``, git history)."""
     return Path(__file__).resolve().parents[3]
 
 
 def _command(quick: bool, out: Path, importtime: bool = False) -> list[str]:
     overrides = ["--set", "run.end_time_s=21600"] if quick else []
     profile = ["-X", "importtime"] if importtime else []
-    config = str(_root() / "examples" / "indentation.toml")
+    config = str(repository_root() / "examples" / "indentation.toml")
     return [
         sys.executable,
         *profile,

@@ -10,8 +10,9 @@ import pytest
 
 import pfdem.bench as bench
 from pfdem.bench.issue_era import ISSUE_ERA_COMMIT, era_result, extract_issue_era
+from pfdem.bench.startup import repository_root
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = repository_root()
 
 
 def test_the_result_is_the_median_of_the_rounds_ratios() -> None:
