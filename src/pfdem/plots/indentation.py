@@ -188,10 +188,12 @@ def _time_title(snapshot: Snapshot) -> str:
 
 
 class _FieldsMap(NamedTuple):
-    """The fields map's figure and what its data changes: the meshes and the title."""
+    """The fields map's figure and what its data changes: the meshes, the colour bars whose
+    limits follow the data (their axes), the title."""
 
     fig: Figure
     meshes: list[QuadMesh]
+    scaled_bars: list[Axes]
     title: Text
 
 
@@ -199,7 +201,7 @@ def _fields_frame(snapshot: Snapshot) -> _FieldsMap:
     """The four maps of ``snapshot`` with their colour bars."""
     horizontal, x, z = _grid(snapshot)
     fig, axes = new_figure(2, 2, width=5.0, height=2.6, margins=_MAP_MARGINS)
-    meshes = []
+    meshes, scaled_bars = [], []
     for ax, (title, label, values, options) in zip(axes.ravel(), _maps(snapshot), strict=True):
         if label.startswith("c "):
             ax.set_facecolor("0.75")  # shows through where the solid is masked
@@ -208,26 +210,25 @@ def _fields_frame(snapshot: Snapshot) -> _FieldsMap:
         if isinstance(mesh.norm, mcolors.LogNorm):  # its locators return six decades of ticks
             bar.locator, bar.minorlocator = InView(bar.locator), InView(bar.minorlocator)
             bar.formatter = PlainPowers(bar.formatter)
+        if "vmin" not in options:
+            scaled_bars.append(bar.ax)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(f"{horizontal[0]} [µm]")
         ax.set_ylabel("z [µm]")
         ax.grid(False)
         fixed_ticks(ax)  # the grid's extent: every draw of this map has these limits
         meshes.append(mesh)
-    return _FieldsMap(fig, meshes, fig.suptitle(_time_title(snapshot)))
+    return _FieldsMap(fig, meshes, scaled_bars, fig.suptitle(_time_title(snapshot)))
 
 
-def _changed_by_data(fields_map: _FieldsMap, snapshot: Snapshot) -> list[Artist]:
+def _changed_by_data(fields_map: _FieldsMap) -> list[Artist]:
     """What :func:`_fields_data` changes, in drawing order: each mesh and then its axes'
     spines (drawn over its edge), the colour bars whose limits follow the data, the title."""
     changing: list[Artist] = []
     for mesh in fields_map.meshes:
         assert mesh.axes is not None
         changing += [mesh, *mesh.axes.spines.values()]
-    for mesh, current in zip(fields_map.meshes, _maps(snapshot), strict=True):
-        if "vmin" not in current.options and mesh.colorbar is not None:
-            changing.append(mesh.colorbar.ax)
-    return [*changing, fields_map.title]
+    return [*changing, *fields_map.scaled_bars, fields_map.title]
 
 
 def _fields_data(fig: Figure, meshes: list[QuadMesh], grid: Snapshot, snapshot: Snapshot) -> bool:
@@ -257,9 +258,7 @@ def _prepare_fields(preview: RunRecord | None) -> DrawOne:
     def fill(record: RunRecord) -> bool:
         return _fields_data(fields_map.fig, fields_map.meshes, grid, record.last_snapshot)
 
-    def changing() -> list[Artist]:
-        return _changed_by_data(fields_map, grid)
-
+    changing = partial(_changed_by_data, fields_map)
     return finished_once(fields_map.fig, fill, "fields.png", _fields, changing)
 
 
